@@ -1,0 +1,66 @@
+"""Brakes: bias, strength, pedal filter, handbrake, optional ABS (thesis WF8).
+
+Thesis eq. (21): ``BrakeTorque = BrakeRatio[wheel] * BrakeStrength * BrakeValue``
+with ``BrakeRatio`` from the front bias (0.6 front, 0.4 rear).  Here every
+axle has a share of the total brake torque (shares sum to 1), split equally
+between its wheels; a handbrake adds torque on chosen axles.  Brake torque is
+a magnitude; :mod:`car_sim.model.wheel` applies it as Coulomb friction so it
+never reverses a wheel.
+
+ABS (optional) releases a wheel's pressure while its slip ratio is below
+``-slip_threshold`` (locking) and re-applies it otherwise, at given rates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .schema import param, require
+
+
+@dataclass(frozen=True, kw_only=True)
+class AbsParams:
+    enabled: bool = param(default=False)
+    slip_threshold: float = param("1", gt=0.0, lt=1.0, default=0.15)
+    release_rate_1_s: float = param("1/s", gt=0.0, default=30.0)
+    apply_rate_1_s: float = param("1/s", gt=0.0, default=10.0)
+    min_speed_m_s: float = param("m/s", ge=0.0, default=2.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class BrakeParams:
+    max_torque_nm: float = param("N*m", gt=0.0, doc="total of all wheels at full pedal")
+    handbrake_torque_nm: float = param("N*m", ge=0.0, doc="per wheel on handbrake axles")
+    pedal_rise_rate_1_s: float = param("1/s", gt=0.0, default=10.0)
+    pedal_fall_rate_1_s: float = param("1/s", gt=0.0, default=10.0)
+    abs: AbsParams = param(default=AbsParams())
+
+    def __post_init__(self):
+        require(self.max_torque_nm > 0, "max_torque_nm", self.max_torque_nm, "> 0 N*m")
+
+
+def filter_pedal(value, target, rise_per_s, fall_per_s, dt):
+    """Rate-limited pedal [0, 1] (the thesis' filtered BrakeValue)."""
+    step = np.clip(np.clip(target, 0.0, 1.0) - value, -fall_per_s * dt, rise_per_s * dt)
+    return value + step
+
+
+def brake_torques(pedal, handbrake, max_torque_nm, brake_weight, handbrake_torque_nm,
+                  handbrake_mask, abs_factor=1.0):
+    """Brake torque magnitude per wheel [N*m].
+
+    ``pedal``/``handbrake``/``max_torque_nm`` are per wheel (already gathered
+    from the vehicle), ``brake_weight`` = axle share / wheels on the axle.
+    """
+    service = pedal * max_torque_nm * brake_weight * abs_factor
+    return service + handbrake * handbrake_torque_nm * handbrake_mask
+
+
+def abs_step(factor, slip_ratio, speed_m_s, enabled, threshold, release_rate, apply_rate,
+             min_speed_m_s, dt):
+    """ABS pressure factor per wheel in [0, 1] (1 = full pedal pressure)."""
+    locking = enabled & (slip_ratio < -threshold) & (speed_m_s > min_speed_m_s)
+    new = np.where(locking, factor - release_rate * dt, factor + apply_rate * dt)
+    return np.where(enabled, np.clip(new, 0.0, 1.0), 1.0)

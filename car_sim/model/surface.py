@@ -1,0 +1,62 @@
+"""Ground surfaces (thesis WF9): friction, rolling resistance, roughness, sink.
+
+The thesis' SurfaceStruct held friction, roll_resistance, roughness and a
+``bias`` (vertical sink on loose ground).  Here each surface also carries its
+own Magic Formula shape for longitudinal and lateral force, and water carries
+a wading drag and a speed-dependent grip loss (aquaplaning).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .schema import param, require
+
+
+@dataclass(frozen=True, kw_only=True)
+class MagicFormula:
+    """Pacejka Magic Formula shape ``D sin(C atan(Bx - E(Bx - atan Bx)))``.
+
+    ``D`` is the peak of the normalised curve (the force peak is D * mu * Fz);
+    ``C`` must exceed 1 so the curve has a peak (and stay below 2 so it does
+    not cross zero before large slip); ``E <= 1``.
+    """
+
+    B: float = param("1", gt=0.0, le=50.0, doc="stiffness factor")
+    C: float = param("1", gt=1.0, lt=2.0, doc="shape factor")
+    D: float = param("1", gt=0.0, le=1.0, doc="peak factor of the normalised curve")
+    E: float = param("1", ge=-10.0, le=1.0, doc="curvature factor")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SurfaceParams:
+    """One ground type.  Sources are given per value in ``config/surfaces.yaml``."""
+
+    friction: float = param("1", gt=0.0, le=2.0, doc="peak friction coefficient mu")
+    rolling_resistance: float = param("1", ge=0.0, le=0.5, doc="Crr")
+    roughness_m: float = param("m", ge=0.0, le=0.2, doc="amplitude of ray-length perturbation")
+    sink_depth_m: float = param("m", ge=0.0, le=0.3, doc="contact lowered on loose ground (thesis 'bias')")
+    mf_long: MagicFormula = param(doc="longitudinal curve shape")
+    mf_lat: MagicFormula = param(doc="lateral curve shape")
+    wading_drag_n_s2_m2: float = param("N*s^2/m^2", ge=0.0, default=0.0,
+                                       doc="per-wheel drag k*v^2 through standing water")
+    aquaplaning_speed_m_s: float = param("m/s", gt=0.0, default=1.0e9,
+                                         doc="grip halves at this speed: mu/(1+(v/v_a)^2)")
+    color_rgba: tuple[float, float, float, float] = param("1", ge=0.0, le=1.0,
+                                                          default=(0.3, 0.3, 0.3, 1.0))
+
+    def __post_init__(self):
+        require(self.sink_depth_m >= 0.0, "sink_depth_m", self.sink_depth_m, ">= 0 m")
+
+
+def grip_at_speed(friction: np.ndarray, speed_m_s: np.ndarray,
+                  aquaplaning_speed_m_s: np.ndarray) -> np.ndarray:
+    """Friction coefficient after speed-dependent loss on water.
+
+    ``mu(v) = mu / (1 + (v / v_a)^2)``: a smooth stand-in for the drop of wet
+    grip with speed (water film not expelled from the contact patch).
+    """
+    ratio = speed_m_s / aquaplaning_speed_m_s
+    return friction / (1.0 + ratio * ratio)

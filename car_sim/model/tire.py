@@ -1,0 +1,161 @@
+"""Tire forces: Magic Formula, combined slip, load sensitivity, relaxation.
+
+Thesis WF3 computed a combined slip vector, looked up a normalised force on an
+approximate Pacejka curve and scaled it by the maximum friction (thesis eqs.
+(13)-(15)).  Here:
+
+* each direction uses the Magic Formula (Pacejka, *Tire and Vehicle
+  Dynamics*, 3rd ed., eq. (4.49)) with the surface's B, C, D, E;
+* combined slip uses the normalised-slip method: both slips are scaled by
+  their peak slip, their vector length ``rho`` is fed through each curve and
+  the force is shared along the slip direction, so
+  ``(Fx/Fx_max)^2 + (Fy/Fy_max)^2 <= 1`` (the friction ellipse) holds by
+  construction;
+* the peak friction falls linearly with load (load sensitivity);
+* slips are first-order lagged states with relaxation lengths (Pacejka §7.2):
+  ``sigma du/dt + |vx| u = v_slip``.  At speed this is the ordinary slip; at
+  standstill it is a tire spring, and a low-speed damping term makes the
+  spring settle instead of oscillating, so a parked car does not creep or
+  jitter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .schema import param, require
+
+G = 9.80665  # [m/s^2] standard gravity
+
+
+@dataclass(frozen=True, kw_only=True)
+class TireParams:
+    """One axle's wheel and tire."""
+
+    radius_m: float = param("m", gt=0.0, le=2.0, doc="rolling radius")
+    width_m: float = param("m", gt=0.0, le=1.5)
+    wheel_mass_kg: float = param("kg", gt=0.0, le=500.0, doc="wheel + tire, for I = m r^2 / 2")
+    nominal_load_n: float = param("N", gt=0.0, doc="Fz0 for load sensitivity")
+    load_sensitivity: float = param("1", ge=0.0, le=0.5, default=0.1,
+                                    doc="relative mu loss per unit relative load above Fz0")
+    grip_scale: float = param("1", gt=0.0, le=2.0, default=1.0, doc="compound factor on surface mu")
+    relaxation_length_long_m: float = param("m", gt=0.0, le=2.0, default=0.15)
+    relaxation_length_lat_m: float = param("m", gt=0.0, le=2.0, default=0.35)
+    low_speed_m_s: float = param("m/s", gt=0.0, le=10.0, default=1.5,
+                                 doc="below this the low-speed damping fades in")
+    low_speed_damping_ratio: float = param("1", ge=0.0, le=2.0, default=0.7)
+    rolling_resistance_scale: float = param("1", ge=0.0, le=5.0, default=1.0)
+
+    def __post_init__(self):
+        require(self.width_m < 4 * self.radius_m, "width_m", self.width_m,
+                f"less than 4 x radius_m ({self.radius_m:g} m)")
+
+
+SLIP_STATE_LIMIT = 3.0  # [1] bound on relaxed slip states (far past any peak)
+
+
+def magic_formula(x, B, C, D, E):
+    """Normalised Magic Formula ``D sin(C atan(Bx - E(Bx - atan(Bx))))``."""
+    bx = B * x
+    return D * np.sin(C * np.arctan(bx - E * (bx - np.arctan(bx))))
+
+
+def peak_slip(B, C, E):
+    """Slip at which the Magic Formula peaks (``C atan(...) = pi/2``).
+
+    Solves ``Bx - E(Bx - atan(Bx)) = tan(pi / (2C))`` for ``x > 0`` by
+    bisection (the left side is increasing in x for E <= 1).
+    """
+    B = np.asarray(B, dtype=float)
+    C = np.asarray(C, dtype=float)
+    E = np.asarray(E, dtype=float)
+    target = np.tan(np.pi / (2.0 * C))
+    lo = np.zeros(np.broadcast(B, C, E).shape)
+    hi = np.full_like(lo, 1.0)
+    # Grow the upper bound until it brackets the root.
+    for _ in range(60):
+        bx = B * hi
+        f = bx - E * (bx - np.arctan(bx)) - target
+        if np.all(f > 0):
+            break
+        hi = np.where(f > 0, hi, hi * 2.0)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        bx = B * mid
+        f = bx - E * (bx - np.arctan(bx)) - target
+        lo = np.where(f < 0, mid, lo)
+        hi = np.where(f < 0, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def load_sensitive_mu(mu, fz_n, nominal_load_n, load_sensitivity):
+    """Peak friction falling with load: ``mu (1 - s (Fz - Fz0) / Fz0)``.
+
+    The factor is kept within [0.5, 1.5] so extreme loads stay physical.
+    """
+    factor = 1.0 - load_sensitivity * (fz_n - nominal_load_n) / nominal_load_n
+    return mu * np.clip(factor, 0.5, 1.5)
+
+
+def combined_forces(slip_long, slip_lat, fz_n, mu_x, mu_y,
+                    mfx, mfy, peak_x, peak_y):
+    """Combined-slip tire forces (normalised-slip method).
+
+    ``slip_long`` is the slip ratio, ``slip_lat`` the lateral slip (``-tan
+    alpha``, positive pushes left).  ``mfx``/``mfy`` are (B, C, D, E) tuples of
+    arrays; ``peak_x``/``peak_y`` their peak slips.  Returns ``fx, fy`` [N].
+    """
+    sx = slip_long / peak_x
+    sy = slip_lat / peak_y
+    rho = np.hypot(sx, sy)
+    small = rho < 1e-9
+    rho_safe = np.where(small, 1.0, rho)
+    fx_pure = mu_x * fz_n * magic_formula(rho_safe * peak_x, *mfx)
+    fy_pure = mu_y * fz_n * magic_formula(rho_safe * peak_y, *mfy)
+    fx = np.where(small, 0.0, fx_pure * sx / rho_safe)
+    fy = np.where(small, 0.0, fy_pure * sy / rho_safe)
+    return fx, fy
+
+
+def initial_slope(B, C, D):
+    """d(normalised force)/d(slip) at zero slip: ``B C D``."""
+    return B * C * D
+
+
+def low_speed_weight(speed_m_s, low_speed_m_s):
+    """1 at standstill, fading smoothly (cosine) to 0 at ``low_speed_m_s``."""
+    s = np.clip(np.abs(speed_m_s) / low_speed_m_s, 0.0, 1.0)
+    return 0.5 * (1.0 + np.cos(np.pi * s))
+
+
+def low_speed_damping_time(damping_ratio, relaxation_length_m, slope, mu):
+    """Time constant ``tau`` [s] of the low-speed slip damping term.
+
+    With the tire as a spring of stiffness ``K = C0 mu Fz / sigma`` carrying a
+    corner mass ``m = Fz / g``, a damper ``c = 2 zeta sqrt(K m)`` written in
+    slip units is ``u_d = tau v_slip / sigma`` with
+    ``tau = 2 zeta sqrt(sigma / (C0 mu g))`` -- independent of load.
+    """
+    return 2.0 * damping_ratio * np.sqrt(relaxation_length_m / (slope * np.maximum(mu, 1e-3) * G))
+
+
+def relax_lateral(state, lateral_velocity_m_s, long_speed_m_s, relaxation_length_m, dt):
+    """Backward-Euler step of ``sigma ds/dt + |vx| s = -vy`` (lateral slip state).
+
+    Unconditionally stable; the steady state is ``-vy/|vx| = -tan(alpha)``.
+    """
+    a = dt / relaxation_length_m
+    new = (state - a * lateral_velocity_m_s) / (1.0 + a * np.abs(long_speed_m_s))
+    return np.clip(new, -SLIP_STATE_LIMIT, SLIP_STATE_LIMIT)
+
+
+def slip_angle_rad(slip_lat):
+    """Slip angle (SAE sign: positive when the contact slides left) from the state."""
+    return -np.arctan(slip_lat)
+
+
+def rolling_resistance_force_n(fz_n, crr):
+    """Rolling resistance magnitude ``Crr Fz`` [N]."""
+    return crr * fz_n

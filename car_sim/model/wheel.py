@@ -1,0 +1,201 @@
+"""Wheel spin with tire reaction, brakes and differential couplings (WF3, WF8).
+
+Thesis eqs. (7)-(12), (19)-(23): ``I = m r^2 / 2``, ``omega += T / I dt``.  A
+wheel's spin is stiff against its tire (a small inertia on a stiff slip
+curve), so integrating it explicitly needs a tiny step.  This module
+integrates wheel spin and the relaxed longitudinal slip together with a
+linearly implicit (backward) Euler step: the tire force is linearised about
+the current state with its secant slope, which keeps the step stable at any
+time step the chassis itself tolerates.
+
+Brake and rolling-resistance torques are Coulomb friction: they oppose the
+wheel's would-be motion and at most stop it, so a braked wheel never reverses
+and a stopped, braked wheel stays stopped (thesis WF8).
+
+Locked and limited-slip differentials are couplings between groups of wheels
+that transfer the torque needed to equalise their mean speeds, up to a
+capacity (infinite when locked); solved per step, so they too are stable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tire as tire_model
+
+
+def wheel_inertia(mass_kg, radius_m):
+    """Solid-disc wheel inertia ``m r^2 / 2`` [kg*m^2] (thesis eq. (7))."""
+    return 0.5 * np.asarray(mass_kg) * np.asarray(radius_m) ** 2
+
+
+@dataclass
+class TireWheelState:
+    """Per-wheel dynamic state (arrays of shape (W,))."""
+
+    omega_rad_s: np.ndarray
+    slip_long: np.ndarray  # relaxed slip ratio [1]
+    slip_lat: np.ndarray   # relaxed lateral slip, -tan(alpha) [1]
+
+    @classmethod
+    def zeros(cls, n: int) -> "TireWheelState":
+        return cls(np.zeros(n), np.zeros(n), np.zeros(n))
+
+
+@dataclass
+class TireWheelArrays:
+    """Per-wheel constants for :func:`step_tire_wheel` (arrays of shape (W,))."""
+
+    radius_m: np.ndarray
+    inertia_kg_m2: np.ndarray
+    nominal_load_n: np.ndarray
+    load_sensitivity: np.ndarray
+    grip_scale: np.ndarray
+    sigma_long_m: np.ndarray
+    sigma_lat_m: np.ndarray
+    low_speed_m_s: np.ndarray
+    low_speed_damping_ratio: np.ndarray
+    rolling_resistance_scale: np.ndarray
+
+
+@dataclass
+class SurfaceArrays:
+    """Per-wheel surface properties under each contact (arrays of shape (W,))."""
+
+    friction: np.ndarray
+    rolling_resistance: np.ndarray
+    mf_long: tuple  # (B, C, D, E)
+    mf_lat: tuple
+    peak_long: np.ndarray
+    peak_lat: np.ndarray
+    aquaplaning_speed_m_s: np.ndarray
+    wading_drag_n_s2_m2: np.ndarray
+
+
+@dataclass
+class TireWheelResult:
+    fx_n: np.ndarray            # longitudinal force at the contact, wheel frame [N]
+    fy_n: np.ndarray            # lateral force at the contact, wheel frame [N]
+    drag_n: np.ndarray          # wading drag along wheel x [N] (already in fx_n)
+    rolling_torque_nm: np.ndarray
+    mu_long: np.ndarray
+    mu_lat: np.ndarray
+
+
+@dataclass
+class Coupling:
+    """Differential couplings at one level of the driveline tree.
+
+    Each coupling ``k`` has side A and side B wheel groups.  Membership rows:
+    ``wheel[m]`` belongs to coupling ``pair[m]`` on ``side[m]`` (0 = A, 1 = B).
+    ``capacity_nm[k]`` bounds the transferred torque (``inf`` = locked).
+    """
+
+    wheel: np.ndarray
+    pair: np.ndarray
+    side: np.ndarray
+    n_pairs: int
+
+    def __post_init__(self):
+        key = self.pair * 2 + self.side
+        self._key = key
+        self._count = np.bincount(key, minlength=2 * self.n_pairs).astype(float)
+        self._n = self._count[key]
+
+
+def _surface_mu(p: TireWheelArrays, s: SurfaceArrays, fz, speed):
+    mu = tire_model.load_sensitive_mu(s.friction * p.grip_scale, fz,
+                                      p.nominal_load_n, p.load_sensitivity)
+    ratio = speed / s.aquaplaning_speed_m_s
+    return mu / (1.0 + ratio * ratio)
+
+
+def tire_forces(state: TireWheelState, vx, fz, p: TireWheelArrays, s: SurfaceArrays,
+                mu):
+    """Forces from the slip states plus low-speed damping; returns fx, fy, extras."""
+    v_slip = state.omega_rad_s * p.radius_m - vx
+    w = tire_model.low_speed_weight(vx, p.low_speed_m_s)
+    slope_x = tire_model.initial_slope(s.mf_long[0], s.mf_long[1], s.mf_long[2])
+    tau = tire_model.low_speed_damping_time(p.low_speed_damping_ratio, p.sigma_long_m, slope_x, mu)
+    u_eff = state.slip_long + w * tau * v_slip / p.sigma_long_m
+    fx, fy = tire_model.combined_forces(u_eff, state.slip_lat, fz, mu, mu,
+                                        s.mf_long, s.mf_lat, s.peak_long, s.peak_lat)
+    return fx, fy, u_eff, w * tau / p.sigma_long_m, slope_x
+
+
+def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_torque_nm,
+                    p: TireWheelArrays, s: SurfaceArrays, dt: float,
+                    couplings: list[tuple[Coupling, np.ndarray]] = (),
+                    extra_inertia_kg_m2=0.0) -> TireWheelResult:
+    """Advance wheel spin and slip states by ``dt``; return this step's forces.
+
+    ``vx``/``vy`` are the contact-point velocity in the wheel frame [m/s],
+    ``fz`` the normal load [N] (0 in the air), ``drive_torque_nm`` the signed
+    driveline torque, ``brake_torque_nm`` the brake torque magnitude.
+    ``extra_inertia_kg_m2`` is driveline inertia reflected to each wheel.
+    ``state`` is updated in place.  Forces are evaluated at the new state so
+    the chassis receives what the wheel integration assumed.
+    """
+    fz = np.maximum(fz, 0.0)
+    speed = np.hypot(vx, vy)
+    mu = _surface_mu(p, s, fz, speed)
+    r = p.radius_m
+    inertia = p.inertia_kg_m2 + extra_inertia_kg_m2
+
+    fx0, _, u_eff0, d, _ = tire_forces(state, vx, fz, p, s, mu)
+    # Secant slope dFx/du_eff (>= 0); the initial slope where slip is ~0.
+    slope0 = tire_model.initial_slope(s.mf_long[0], s.mf_long[1], s.mf_long[2]) * mu * fz
+    small = np.abs(u_eff0) < 1e-6
+    k = np.where(small, slope0, fx0 / np.where(small, 1.0, u_eff0))
+    k = np.clip(k, 0.0, slope0)
+
+    a = dt / p.sigma_long_m
+    b = 1.0 + a * np.abs(vx)
+    g = (state.omega_rad_s * r - vx) - np.abs(vx) * state.slip_long
+    i_eff = inertia + dt * r * r * k * (a / b + d)
+    d_omega = (dt * (drive_torque_nm - r * fx0) - dt * r * k * a * g / b) / i_eff
+    omega_free = state.omega_rad_s + d_omega
+
+    rolling = tire_model.rolling_resistance_force_n(fz, s.rolling_resistance
+                                                    * p.rolling_resistance_scale) * r
+    capacity = (np.maximum(brake_torque_nm, 0.0) + rolling) * dt / i_eff
+    omega = np.sign(omega_free) * np.maximum(np.abs(omega_free) - capacity, 0.0)
+
+    for coupling, capacity_nm in couplings:
+        omega = couple(omega, i_eff, coupling, capacity_nm, dt)
+
+    state.omega_rad_s = omega
+    state.slip_long = np.clip((state.slip_long + a * (omega * r - vx)) / b,
+                              -tire_model.SLIP_STATE_LIMIT, tire_model.SLIP_STATE_LIMIT)
+    state.slip_lat = tire_model.relax_lateral(state.slip_lat, vy, vx, p.sigma_lat_m, dt)
+
+    fx, fy, _, _, _ = tire_forces(state, vx, fz, p, s, mu)
+    drag = -s.wading_drag_n_s2_m2 * vx * np.abs(vx) * (fz > 0)
+    return TireWheelResult(fx + drag, fy, drag, rolling, mu, mu)
+
+
+def couple(omega, inertia, coupling: Coupling, capacity_nm, dt):
+    """Transfer torque between the two sides of each coupling to equalise
+    their mean speeds, bounded by ``capacity_nm`` per coupling.
+
+    A torque T taken from side A is shared equally by A's wheels (an open
+    differential below it) and given to B likewise.  Side mean-speed change
+    per unit torque is ``dt * sum(1/I) / n^2``, so the equalising torque is
+    ``(W_A - W_B) / (dt (c_A + c_B))``.
+    """
+    if coupling.n_pairs == 0:
+        return omega
+    key = coupling._key
+    n = coupling._n
+    w = coupling.wheel
+    sums = np.bincount(key, weights=omega[w] / n, minlength=2 * coupling.n_pairs)
+    comp = np.bincount(key, weights=1.0 / (inertia[w] * n * n), minlength=2 * coupling.n_pairs)
+    mean_a, mean_b = sums[0::2], sums[1::2]
+    torque = (mean_a - mean_b) / (dt * (comp[0::2] + comp[1::2]))
+    torque = np.clip(torque, -capacity_nm, capacity_nm)
+    sign = np.where(coupling.side == 0, -1.0, 1.0)
+    out = omega.copy()
+    out[w] += sign * torque[coupling.pair] * dt / (n * inertia[w])
+    return out

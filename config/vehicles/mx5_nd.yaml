@@ -1,0 +1,95 @@
+# Mazda MX-5 ND 2.0 (2016).  SI units.
+# Sources:
+#   [BR]   Mazda MX-5 (ND) brochure / press kit: mass, dimensions, engine, ratios
+#   [ED]   Edmunds instrumented test (2016 MX-5 Club): 0-60 mph 6.3 s,
+#          60-0 mph 108 ft, skidpad 0.90 g
+# "est." marks engineering estimates.
+name: Mazda MX-5 ND 2.0
+description: 2.0 SkyActiv-G, 6-speed manual, RWD, 50:50.
+chassis:
+  mass_kg: 1058.0            # [BR]
+  cg_x_m: 1.155              # [BR] 50:50 weight distribution: half of 2.310 m
+  cg_height_m: 0.46          # est.
+  inertia_kg_m2: [330.0, 1200.0, 1300.0]   # est.
+  body:
+    length_m: 3.915          # [BR] 3915 mm
+    width_m: 1.735           # [BR] 1735 mm
+    height_m: 0.80           # est. collision box
+    center_x_m: 1.10         # est.
+    center_z_m: 0.70         # est.
+axles:
+  - name: front
+    x_m: 2.310               # [BR] wheelbase 2310 mm
+    track_m: 1.495           # [BR] 1495 mm
+    steering_mult: 1.0
+    drive_share: 0.0
+    brake_share: 0.65        # est. front bias for a 50:50 car (~0.7 front load at 1 g)
+    suspension:
+      rest_length_m: 0.35    # est.
+      travel_m: 0.18         # est.
+      stiffness_n_m: 27000.0 # est. ~1.6 Hz
+      damping_n_s_m: 1900.0  # est. damping ratio ~0.35
+      force_max_n: 20000.0
+    tire:
+      radius_m: 0.300        # [BR] 205/45R17: 0.308 m unloaded, ~0.300 m rolling (est.)
+      width_m: 0.205         # [BR]
+      wheel_mass_kg: 17.0    # est. 17 in alloy + tyre
+      nominal_load_n: 2600.0 # est. ~static corner load
+  - name: rear
+    x_m: 0.0
+    track_m: 1.505           # [BR] 1505 mm
+    drive_share: 1.0         # [BR] RWD
+    brake_share: 0.35
+    handbrake: true
+    differential: {type: limited_slip, preload_nm: 40.0, lock_ratio: 0.25}   # [BR] Club LSD; values est.
+    suspension:
+      rest_length_m: 0.35    # est.
+      travel_m: 0.18         # est.
+      stiffness_n_m: 27000.0 # est.
+      damping_n_s_m: 1900.0  # est.
+      force_max_n: 20000.0
+    tire:
+      radius_m: 0.300
+      width_m: 0.205
+      wheel_mass_kg: 17.0
+      nominal_load_n: 2600.0
+engine:
+  # SkyActiv-G 2.0: 118 kW @ 6000 rpm, 200 N*m @ 4600 rpm, redline 6900 [BR];
+  # 188 N*m at 6000 gives the 118 kW; the rest of the shape is est.
+  torque_curve:
+    - [700.0, 120.0]
+    - [1000.0, 130.0]
+    - [2000.0, 165.0]
+    - [3000.0, 185.0]
+    - [4000.0, 196.0]
+    - [4600.0, 200.0]        # [BR] peak torque
+    - [5000.0, 198.0]
+    - [5500.0, 194.0]
+    - [6000.0, 188.0]        # [BR] 118 kW
+    - [6500.0, 170.0]
+    - [6900.0, 150.0]
+    - [7500.0, 120.0]
+  idle_rpm: 750.0            # est.
+  rev_limit_rpm: 6900.0      # [BR] redline
+  inertia_kg_m2: 0.13        # est.
+  friction_torque_nm: 15.0   # est.
+  friction_torque_at_limit_nm: 45.0   # est.
+clutch:
+  max_torque_nm: 320.0       # est.
+gearbox:
+  forward_ratios: [5.087, 2.991, 2.035, 1.594, 1.286, 1.000]   # [BR]
+  reverse_ratio: 4.696       # [BR]
+  final_drive: 2.866         # [BR]
+  shift_time_s: 0.25         # est. quick manual shift
+  efficiency: 0.92           # est.
+  mode: manual
+  upshift_rpm: 6600.0
+  downshift_rpm: 3000.0
+brakes:
+  max_torque_nm: 4500.0      # est.
+  handbrake_torque_nm: 700.0 # est. per rear wheel
+  abs: {enabled: true}       # [BR] ABS standard
+aero:
+  drag_area_m2: 0.66         # est. Cd 0.38 x A 1.73 m^2
+traction_control:
+  enabled: false             # [BR] DSC is switchable; off as in instrumented tests

@@ -1,0 +1,103 @@
+# Nissan Skyline 2000GT-R (KPGC10, 1970-72) -- the thesis car.  SI units.
+# Sources:
+#   [NH]   Nissan Heritage Collection, KPGC10 data sheet
+#   [GTR]  gtr-registry.com, KPGC10 / PGC10 specifications
+#   [GR]   gear ratios: no primary source found; 2.957/1.858/1.311/1.000/0.852 is
+#          consistent with the published gradeability (sin theta = 0.49 at
+#          1395 kg gross) -- see ../shared SPEC §6
+#   [TH]   thesis_pl.md (defaults of its Blueprint structs)
+# "est." marks engineering estimates (typical values for a 1970 front-engine
+# rear-drive saloon), not published figures.
+name: Nissan Skyline 2000GT-R (KPGC10)
+description: Thesis car. 1989 cc S20 straight-six, 5-speed manual, RWD.
+chassis:
+  mass_kg: 1100.0            # [NH] curb mass (no driver)
+  cg_x_m: 1.362              # est. 53 % front static load: 0.53 * 2.570 m ahead of rear axle
+  cg_height_m: 0.50          # est.
+  inertia_kg_m2: [420.0, 1500.0, 1650.0]   # est. (roll, pitch, yaw) for a 4.4 m saloon
+  body:
+    length_m: 4.40           # [GTR] ~4.4 m overall (approx.)
+    width_m: 1.61            # [GTR] 1610 mm
+    height_m: 0.95           # est. collision box (body sides; cabin not boxed)
+    center_x_m: 1.30         # est.
+    center_z_m: 0.78         # est. box centre above ground at unloaded ride height
+axles:
+  - name: front
+    x_m: 2.570               # [NH] wheelbase 2570 mm
+    track_m: 1.370           # [NH] front track 1370 mm
+    steering_mult: 1.0       # [TH] SteeringMult 1 on the steered axle
+    drive_share: 0.0
+    brake_share: 0.6         # [TH] BrakeBias 0.6 front
+    suspension:
+      rest_length_m: 0.40    # est.
+      travel_m: 0.25         # est.
+      stiffness_n_m: 19000.0 # est. ~1.3 Hz ride at the front corner mass
+      damping_n_s_m: 1400.0  # est. damping ratio ~0.3
+      force_max_n: 20000.0   # est.
+    tire:
+      radius_m: 0.31         # SPEC §6: 6.45H-14, rolling radius ~0.31 m
+      width_m: 0.165         # est. 6.45 in section
+      wheel_mass_kg: 15.0    # est. steel 14 in wheel + bias-ply tyre
+      nominal_load_n: 2800.0 # est. ~static corner load
+  - name: rear
+    x_m: 0.0
+    track_m: 1.365           # [NH] rear track 1365 mm
+    drive_share: 1.0         # [NH] rear-wheel drive
+    brake_share: 0.4         # [TH] 1 - 0.6
+    handbrake: true
+    differential: {type: limited_slip, preload_nm: 50.0, lock_ratio: 0.3}   # [GTR] LSD; values est.
+    suspension:
+      rest_length_m: 0.40    # est.
+      travel_m: 0.25         # est.
+      stiffness_n_m: 20000.0 # est. ~1.4 Hz
+      damping_n_s_m: 1400.0  # est.
+      force_max_n: 20000.0   # est.
+    tire:
+      radius_m: 0.31         # SPEC §6
+      width_m: 0.165         # est.
+      wheel_mass_kg: 15.0    # est.
+      nominal_load_n: 2600.0 # est.
+engine:
+  # S20 DOHC 1989 cc: 118 kW (160 PS) @ 7000 rpm, 176 N*m @ 5600 rpm [NH].
+  # The shape between those two points is est.; 161 N*m at 7000 rpm gives
+  # 118 kW there.
+  torque_curve:
+    - [800.0, 105.0]
+    - [1000.0, 110.0]
+    - [2000.0, 130.0]
+    - [3000.0, 145.0]
+    - [4000.0, 160.0]
+    - [5000.0, 172.0]
+    - [5600.0, 176.0]        # [NH] peak torque
+    - [6000.0, 175.0]
+    - [6500.0, 170.0]
+    - [7000.0, 161.0]        # [NH] 118 kW
+    - [7600.0, 140.0]
+    - [8000.0, 125.0]
+  idle_rpm: 900.0            # est.
+  rev_limit_rpm: 7600.0      # est. (S20 red zone from ~7600 rpm)
+  inertia_kg_m2: 0.15        # est. crank + flywheel
+  friction_torque_nm: 15.0   # est.
+  friction_torque_at_limit_nm: 45.0   # est.
+clutch:
+  max_torque_nm: 300.0       # est. (> 176 N*m peak)
+gearbox:
+  forward_ratios: [2.957, 1.858, 1.311, 1.000, 0.852]   # [GR]
+  reverse_ratio: 2.922       # est.
+  final_drive: 4.444         # [NH]
+  shift_time_s: 0.35         # est. (the thesis' GearChangeTime, a manual shift)
+  efficiency: 0.90           # est. manual box + hypoid final drive
+  mode: manual
+  upshift_rpm: 7200.0        # used only if mode is switched to automatic
+  downshift_rpm: 3500.0
+brakes:
+  max_torque_nm: 4500.0      # est. all four wheels at full pedal (~1.2 g on dry)
+  handbrake_torque_nm: 800.0 # est. per rear wheel
+  abs: {enabled: false}      # 1970 car: no ABS
+aero:
+  # est.: Cd 0.48, typical of late-1960s three-box saloons (no published figure
+  # found); frontal area A = 0.85 x width 1.61 m x height 1.385 m [GTR] = 1.90 m^2
+  # (Hucho, Aerodynamics of Road Vehicles: A ~ 0.81-0.85 x B x H).
+  drag_area_m2: 0.91
+traction_control:
+  enabled: false

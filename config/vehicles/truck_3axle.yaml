@@ -1,0 +1,125 @@
+# Generic three-axle rigid truck, 6x4 (front steered, rear tandem driven).
+# All values are est. (typical of a 26 t-class European rigid, laden to 20 t);
+# this preset exists to exercise more than two axles and two driven axles.
+# base_link is on the ground under the rearmost axle.
+name: Truck 6x4 (generic)
+description: Three axles, rear tandem driven through an inter-axle differential.
+chassis:
+  mass_kg: 20000.0           # est. laden
+  cg_x_m: 2.30               # est.
+  cg_height_m: 1.40          # est.
+  inertia_kg_m2: [18000.0, 120000.0, 125000.0]   # est.
+  body:
+    length_m: 9.0
+    width_m: 2.50
+    height_m: 2.80
+    center_x_m: 2.60
+    center_z_m: 2.10
+axles:
+  - name: front
+    x_m: 5.85                # est. 4.5 m to the tandem centre, 1.35 m tandem spread
+    track_m: 2.05
+    steering_mult: 1.0
+    drive_share: 0.0
+    brake_share: 0.36
+    suspension:
+      rest_length_m: 0.40
+      travel_m: 0.20
+      stiffness_n_m: 300000.0
+      damping_n_s_m: 18000.0
+      force_max_n: 150000.0
+      bump_stop_stiffness_n_m: 4000000.0
+    tire:
+      radius_m: 0.52         # 315/80R22.5
+      width_m: 0.315
+      wheel_mass_kg: 110.0
+      nominal_load_n: 33000.0
+      relaxation_length_long_m: 0.3
+      relaxation_length_lat_m: 0.6
+  - name: drive_1
+    x_m: 1.35
+    track_m: 1.85
+    drive_share: 0.5
+    brake_share: 0.32
+    handbrake: true
+    suspension:
+      rest_length_m: 0.40
+      travel_m: 0.20
+      stiffness_n_m: 300000.0
+      damping_n_s_m: 18000.0
+      force_max_n: 150000.0
+      bump_stop_stiffness_n_m: 4000000.0
+    tire:
+      radius_m: 0.52         # twin tyres modelled as one wheel per side
+      width_m: 0.63
+      wheel_mass_kg: 220.0
+      nominal_load_n: 33000.0
+      relaxation_length_long_m: 0.3
+      relaxation_length_lat_m: 0.6
+  - name: drive_2
+    x_m: 0.0
+    track_m: 1.85
+    drive_share: 0.5
+    brake_share: 0.32
+    handbrake: true
+    suspension:
+      rest_length_m: 0.40
+      travel_m: 0.20
+      stiffness_n_m: 300000.0
+      damping_n_s_m: 18000.0
+      force_max_n: 150000.0
+      bump_stop_stiffness_n_m: 4000000.0
+    tire:
+      radius_m: 0.52
+      width_m: 0.63
+      wheel_mass_kg: 220.0
+      nominal_load_n: 33000.0
+      relaxation_length_long_m: 0.3
+      relaxation_length_lat_m: 0.6
+drivetrain:
+  centre_differential: {type: open}   # inter-axle differential (lockable on real trucks)
+engine:
+  # 12.8 l diesel, ~330 kW @ 1900 rpm, 2100 N*m @ 1000-1400 rpm (class-typical, est.)
+  torque_curve:
+    - [500.0, 1000.0]
+    - [600.0, 1300.0]
+    - [1000.0, 2100.0]
+    - [1400.0, 2100.0]
+    - [1900.0, 1660.0]
+    - [2200.0, 1300.0]
+    - [2400.0, 1000.0]
+  idle_rpm: 600.0
+  rev_limit_rpm: 2200.0
+  rev_limit_hysteresis_rpm: 80.0
+  inertia_kg_m2: 3.0
+  friction_torque_nm: 100.0
+  friction_torque_at_limit_nm: 300.0
+clutch:
+  max_torque_nm: 3200.0
+  engage_start_rpm: 650.0
+  engage_full_rpm: 1100.0
+gearbox:
+  forward_ratios: [14.93, 11.64, 9.02, 7.04, 5.64, 4.40, 3.39, 2.64, 2.05, 1.60, 1.28, 1.00]
+  reverse_ratio: 13.8
+  final_drive: 3.08
+  shift_time_s: 0.6          # automated manual gearbox
+  efficiency: 0.88
+  mode: automatic
+  upshift_rpm: 1750.0
+  downshift_rpm: 1000.0
+  kickdown_throttle: 0.95
+  min_time_between_shifts_s: 1.5
+brakes:
+  max_torque_nm: 95000.0     # ~0.8 g laden
+  handbrake_torque_nm: 9000.0
+  pedal_rise_rate_1_s: 4.0   # air brakes build pressure slower
+  abs: {enabled: true}
+steering:
+  max_angle_low_speed_rad: 0.70
+  max_angle_high_speed_rad: 0.15
+  high_speed_m_s: 25.0
+  rate_rad_s: 0.8
+aero:
+  drag_area_m2: 6.0          # Cd 0.6 x A 10 m^2
+traction_control:
+  enabled: true

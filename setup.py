@@ -1,0 +1,47 @@
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'car_sim'
+
+
+def config_data_files():
+    """(install dir, [files]) pairs for everything under config/, keeping subfolders.
+
+    Globbed at build time, so new folders (vehicles/, surfaces/, worlds/, ...)
+    and files are installed without editing this list.
+    """
+    groups = {}
+    for path in sorted(glob(os.path.join('config', '**', '*'), recursive=True)):
+        if not os.path.isfile(path):
+            continue
+        target = os.path.join('share', package_name, os.path.dirname(path))
+        groups.setdefault(target, []).append(path)
+    return sorted(groups.items())
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ] + config_data_files(),
+    install_requires=['numpy', 'pyyaml'],
+    zip_safe=True,
+    maintainer='car_sim maintainers',
+    maintainer_email='car_sim@example.com',
+    description=(
+        'ROS 2 vehicle simulator with a physical vehicle model (raycast suspension, '
+        'Magic Formula tires, engine, gearbox, drivetrain, brakes) on pybullet'
+    ),
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'car-sim = car_sim.cli:main',
+        ],
+    },
+)
