@@ -42,22 +42,41 @@ def config_dir() -> Path:
 
 
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys instead of keeping the last."""
+    """SafeLoader; duplicate keys are refused by :func:`_check_duplicates`."""
 
 
-def _mapping(loader, node, deep=False):
-    seen = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            mark = key_node.start_mark
-            raise ConfigError(f"{mark.name}:{mark.line + 1}", str(key), "<duplicate>",
-                              "each key once per mapping")
-        seen[key] = True
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+_MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+def _check_duplicates(loader, node, path: str = "", done=None) -> None:
+    """Refuse a key given twice in one mapping, naming its full key path.
+
+    Runs on the composed node tree, before construction, so merge keys
+    (``<<: *anchor``, which a later explicit key may override) and unhashable
+    keys (refused by the constructor) are left to PyYAML.  An aliased node is
+    checked once (also ending recursion through ``&a [*a]``).
+    """
+    done = set() if done is None else done
+    if id(node) in done:
+        return
+    done.add(id(node))
+    if isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _check_duplicates(loader, item, f"{path}[{i}]", done)
+    elif isinstance(node, yaml.MappingNode):
+        seen = {}
+        for key_node, value_node in node.value:
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag == _MERGE_TAG:
+                continue
+            key = loader.construct_object(key_node)
+            sub = f"{path}.{key}" if path else str(key)
+            if key in seen:
+                mark = key_node.start_mark
+                raise ConfigError(f"{mark.name}:{mark.line + 1}", sub,
+                                  loader.construct_object(value_node, deep=True),
+                                  f"each key once per mapping (first at line {seen[key]})")
+            seen[key] = key_node.start_mark.line + 1
+            _check_duplicates(loader, value_node, sub, done)
 
 
 def load_yaml(path: Path):
@@ -66,22 +85,25 @@ def load_yaml(path: Path):
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(str(path), "", "<file>", f"a readable file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), "", "<file>", f"UTF-8 text ({exc.reason} at byte "
+                          f"{exc.start})") from None
+    loader = _StrictLoader(text)
+    loader.name = str(path)
     try:
-        return yaml.load(text, Loader=_make_loader(str(path)))
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_duplicates(loader, node)
+        return loader.construct_document(node)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
         raise ConfigError(where, "", "<yaml>", f"valid YAML ({exc.problem})") from None
     except yaml.YAMLError as exc:
         raise ConfigError(str(path), "", "<yaml>", f"valid YAML ({exc})") from None
-
-
-def _make_loader(name: str):
-    def factory(stream):
-        loader = _StrictLoader(stream)
-        loader.name = name
-        return loader
-    return factory
+    finally:
+        loader.dispose()
 
 
 def _resolve(kind: str, name_or_path: str) -> Path:
@@ -94,7 +116,7 @@ def _resolve(kind: str, name_or_path: str) -> Path:
     candidate = folder / f"{name_or_path}.yaml"
     if not candidate.is_file():
         known = sorted(x.stem for x in folder.glob("*.yaml")) if folder.is_dir() else []
-        raise ConfigError(kind, "", name_or_path,
+        raise ConfigError(str(folder), "", name_or_path,
                           f"a preset name ({', '.join(known) or 'none found'}) or a YAML path")
     return candidate
 

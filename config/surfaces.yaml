@@ -58,16 +58,16 @@ surfaces:
     rolling_resistance: 0.03   # [ETB] 0.025-0.04
     roughness_m: 0.005         # est.
     sink_depth_m: 0.02         # est.
-    mf_long: {B: 5.0, C: 1.5, D: 1.0, E: 0.5}     # est.
-    mf_lat: {B: 5.0, C: 1.5, D: 1.0, E: 0.5}      # est.
+    mf_long: {B: 8.0, C: 1.5, D: 1.0, E: 0.5}     # est. peak near 0.3 slip
+    mf_lat: {B: 8.0, C: 1.5, D: 1.0, E: 0.5}      # est.
     color_rgba: [0.93, 0.95, 0.98, 1.0]
   ice:
     friction: 0.1              # [N94] 0.05-0.15
     rolling_resistance: 0.01   # est. (hard, smooth)
     roughness_m: 0.0
     sink_depth_m: 0.0
-    mf_long: {B: 5.0, C: 1.5, D: 1.0, E: 0.5}     # est.
-    mf_lat: {B: 5.0, C: 1.5, D: 1.0, E: 0.5}      # est.
+    mf_long: {B: 20.0, C: 1.5, D: 1.0, E: 0.5}    # est. sharp peak at low slip (~0.12)
+    mf_lat: {B: 20.0, C: 1.5, D: 1.0, E: 0.5}     # est.
     color_rgba: [0.7, 0.85, 0.95, 1.0]
   water:
     friction: 0.6              # est. flooded asphalt at walking pace, below wet

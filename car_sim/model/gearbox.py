@@ -142,8 +142,8 @@ def step_gearbox(state: GearboxState, p: GearboxArrays, ratios: RatioTable,
     want = np.full_like(current, GEAR_NONE)
     explicit = gear_request != GEAR_NONE
     manual = ~p.automatic
-    # Manual: explicit gear, or up/down from the current gear.
-    seq = np.clip(current + np.sign(shift), -1, p.n_forward)
+    # Manual: explicit gear, or up/down from the gear engaged or being engaged.
+    seq = np.clip(state.target + np.sign(shift), -1, p.n_forward)
     want = np.where(manual & explicit, gear_request, want)
     want = np.where(manual & ~explicit & (shift != 0), seq, want)
 

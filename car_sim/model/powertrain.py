@@ -50,12 +50,14 @@ class PowertrainState:
     fuel_cut: np.ndarray      # rev limiter active
     stalled: np.ndarray
     gearbox: GearboxState
+    slip_rad_s: np.ndarray    # clutch slip (engine - input shaft) of the last tick
 
     @classmethod
     def initial(cls, idle_rpm: np.ndarray, gear: int = 0) -> "PowertrainState":
         n = len(idle_rpm)
         return cls(idle_rpm * RPM_TO_RAD_S, np.zeros(n), np.zeros(n, bool),
-                   np.zeros(n, bool), np.zeros(n, bool), GearboxState.initial(n, gear))
+                   np.zeros(n, bool), np.zeros(n, bool), GearboxState.initial(n, gear),
+                   np.zeros(n))
 
     @property
     def rpm(self):
@@ -153,14 +155,26 @@ class Powertrain:
             s.stalled = s.stalled | dies
             locked = locked & ~dies
 
-        # Slipping: Coulomb clutch torque from engine to input shaft.
+        # Slipping: friction torque from engine to input shaft, at most the
+        # capacity; proportional to the slip within the band the capacity
+        # could close on the engine alone in two ticks, so it fades out
+        # instead of chattering around zero slip.
         slip = s.omega_e_rad_s - omega_in
-        t_clutch = np.where(locked, t_engine, capacity * np.sign(slip))
+        band = 2.0 * dt * capacity / self.inertia
+        t_slip = capacity * np.clip(slip / np.maximum(band, 1e-9), -1.0, 1.0)
+        t_clutch = np.where(locked, t_engine, t_slip)
         omega_free = s.omega_e_rad_s + dt * (t_engine - t_clutch) / self.inertia
-        crosses = ~locked & in_gear & (capacity > 0.0) & (np.sign(omega_free - omega_in) != np.sign(slip))
-        newly = crosses & (capacity >= np.abs(t_engine))
-        # A crossing the capacity cannot hold is pinned at the input speed.
-        omega_e = np.where(crosses, omega_in, omega_free)
+        # Lock when the slip closes -- crossed since the last tick (the
+        # driveline caught up; it answers one tick late), would cross within
+        # this tick (the engine caught up), or lies within the proportional
+        # band (where the torque needed is below the capacity) -- and the
+        # capacity carries the engine torque.
+        crossed = slip * s.slip_rad_s < 0.0
+        closes = ~locked & in_gear & (capacity > 0.0) & (
+            crossed | (np.sign(omega_free - omega_in) != np.sign(slip))
+            | (np.abs(slip) < band))
+        newly = closes & (capacity >= np.abs(t_engine))
+        omega_e = omega_free
         locked = locked | newly
         t_clutch = np.where(newly, t_engine, t_clutch)
         omega_e = np.where(locked, omega_in, omega_e)
@@ -168,6 +182,7 @@ class Powertrain:
             omega_e = np.where(s.stalled & ~locked, np.maximum(omega_e, 0.0), omega_e)
         s.omega_e_rad_s = np.maximum(omega_e, 0.0)
         s.locked = locked
+        s.slip_rad_s = np.where(in_gear, slip, 0.0)
 
         eff = np.where(t_clutch * total * driveshaft_omega_rad_s >= 0.0, self.efficiency, 1.0)
         out = t_clutch * total * eff

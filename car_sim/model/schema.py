@@ -34,7 +34,9 @@ class ConfigError(ValueError):
         shown = _show(self.value)
         where = f"{self.source}: " if self.source else ""
         key = self.path or "<top level>"
-        return f"{where}{key} = {shown}: expected {self.expected}"
+        line = f"{where}{key} = {shown}: expected {self.expected}"
+        # One line even if a key or a parser message carries a line break.
+        return line.replace("\r", "\\r").replace("\n", "\\n")
 
 
 class FieldProblem(ValueError):
@@ -186,7 +188,10 @@ def _convert(tp: Any, value: Any, meta: Mapping[str, Any], source: str, path: st
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(source, path, value, _describe(tp, meta))
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise ConfigError(source, path, value, _describe(tp, meta)) from None
         if not math.isfinite(x) or not _check_range(x, meta):
             raise ConfigError(source, path, value, _describe(tp, meta))
         return x

@@ -60,3 +60,43 @@ def grip_at_speed(friction: np.ndarray, speed_m_s: np.ndarray,
     """
     ratio = speed_m_s / aquaplaning_speed_m_s
     return friction / (1.0 + ratio * ratio)
+
+
+class SurfaceTable:
+    """All surfaces as arrays, indexed by surface id, with peak slips precomputed."""
+
+    def __init__(self, surfaces: dict[str, SurfaceParams]):
+        from .tire import peak_slip  # local: tire imports nothing from here
+
+        self.names = list(surfaces)
+        self.index = {name: i for i, name in enumerate(self.names)}
+        ps = list(surfaces.values())
+        col = lambda f: np.array([f(p) for p in ps], dtype=float)  # noqa: E731
+        self.friction = col(lambda p: p.friction)
+        self.rolling_resistance = col(lambda p: p.rolling_resistance)
+        self.roughness_m = col(lambda p: p.roughness_m)
+        self.sink_depth_m = col(lambda p: p.sink_depth_m)
+        self.wading_drag_n_s2_m2 = col(lambda p: p.wading_drag_n_s2_m2)
+        self.aquaplaning_speed_m_s = col(lambda p: p.aquaplaning_speed_m_s)
+        self.mf_long = tuple(col(lambda p, k=k: getattr(p.mf_long, k)) for k in "BCDE")
+        self.mf_lat = tuple(col(lambda p, k=k: getattr(p.mf_lat, k)) for k in "BCDE")
+        self.peak_long = peak_slip(self.mf_long[0], self.mf_long[1], self.mf_long[3])
+        self.peak_lat = peak_slip(self.mf_lat[0], self.mf_lat[1], self.mf_lat[3])
+
+    def id_of(self, name: str) -> int:
+        return self.index[name]
+
+    def gather(self, ids):
+        """Per-wheel :class:`car_sim.model.wheel.SurfaceArrays` for surface ids."""
+        from .wheel import SurfaceArrays
+
+        return SurfaceArrays(
+            friction=self.friction[ids],
+            rolling_resistance=self.rolling_resistance[ids],
+            mf_long=tuple(c[ids] for c in self.mf_long),
+            mf_lat=tuple(c[ids] for c in self.mf_lat),
+            peak_long=self.peak_long[ids],
+            peak_lat=self.peak_lat[ids],
+            aquaplaning_speed_m_s=self.aquaplaning_speed_m_s[ids],
+            wading_drag_n_s2_m2=self.wading_drag_n_s2_m2[ids],
+        )

@@ -141,14 +141,48 @@ def low_speed_damping_time(damping_ratio, relaxation_length_m, slope, mu):
     return 2.0 * damping_ratio * np.sqrt(relaxation_length_m / (slope * np.maximum(mu, 1e-3) * G))
 
 
-def relax_lateral(state, lateral_velocity_m_s, long_speed_m_s, relaxation_length_m, dt):
+RELAXATION_MIN_FRACTION = 0.05  # [1] relaxation length left in full sliding
+
+
+def relaxation_length(sigma0_m, slip_state, peak_slip_value):
+    """Relaxation length shrinking with slip, as in the brush model: the
+    sliding part of the contact patch carries no deflection, so the lag
+    vanishes as the tire saturates (Pacejka §7.2: sigma ~ sigma0 (1 - F/F_max)).
+
+    ``sigma0 * max(f_min, 1 - |u| / u_peak)``: the full length in the linear
+    range, ``f_min`` of it past the peak -- there the state follows the
+    kinematic slip, and a wheel that spins down cannot be driven backwards by
+    a stale deflection.
+    """
+    return sigma0_m * np.maximum(RELAXATION_MIN_FRACTION,
+                                 1.0 - np.abs(slip_state) / peak_slip_value)
+
+
+def slip_state_cap(speed_m_s, B, C, low_speed_m_s):
+    """Bound on a relaxed slip state, rising from ``1 / (B C)`` at standstill
+    to ``SLIP_STATE_LIMIT`` at ``low_speed_m_s``.
+
+    The state is a carcass deflection over the relaxation length.  A sliding
+    tire cannot hold more deflection than its friction limit allows: the
+    deflection at which the linearised curve (slope ``B C D``) reaches the
+    peak ``D`` is ``sigma / (B C)``.  So near standstill the state may not
+    wind up further, and a wheel that slid to a stop springs back by
+    millimetres, not by the relaxation length.
+    """
+    t = np.clip(np.abs(speed_m_s) / low_speed_m_s, 0.0, 1.0)
+    rest = 1.0 / (B * C)
+    return rest + (SLIP_STATE_LIMIT - rest) * t
+
+
+def relax_lateral(state, lateral_velocity_m_s, long_speed_m_s, relaxation_length_m, dt,
+                  cap=SLIP_STATE_LIMIT):
     """Backward-Euler step of ``sigma ds/dt + |vx| s = -vy`` (lateral slip state).
 
     Unconditionally stable; the steady state is ``-vy/|vx| = -tan(alpha)``.
     """
     a = dt / relaxation_length_m
     new = (state - a * lateral_velocity_m_s) / (1.0 + a * np.abs(long_speed_m_s))
-    return np.clip(new, -SLIP_STATE_LIMIT, SLIP_STATE_LIMIT)
+    return np.clip(new, -cap, cap)
 
 
 def slip_angle_rad(slip_lat):

@@ -100,6 +100,11 @@ class VehicleParams:
         front, rear = self.axles[0].x_m, self.axles[-1].x_m
         require(rear < self.chassis.cg_x_m < front, "chassis.cg_x_m", self.chassis.cg_x_m,
                 f"a position between the rear ({rear:g} m) and front ({front:g} m) axles")
+        loads = self.static_axle_loads_n()
+        for i, load in enumerate(loads):
+            require(load > 0.0, "chassis.cg_x_m", self.chassis.cg_x_m,
+                    f"a position giving every axle a positive static load (axle {i} "
+                    f"'{self.axles[i].name}' would carry {load:.0f} N)")
         peak = max(t for _, t in self.engine.torque_curve)
         require(self.clutch.max_torque_nm >= peak, "clutch.max_torque_nm",
                 self.clutch.max_torque_nm, f"at least the peak engine torque ({peak:g} N*m)")

@@ -145,17 +145,26 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
     inertia = p.inertia_kg_m2 + extra_inertia_kg_m2
 
     fx0, _, u_eff0, d, _ = tire_forces(state, vx, fz, p, s, mu)
-    # Secant slope dFx/du_eff (>= 0); the initial slope where slip is ~0.
+    # Tangent slope dFx/du_eff by a forward difference, kept within
+    # [0, initial slope]: implicit where the curve is stiff (before the
+    # peak), explicit where it is flat or falling (sliding), which is not stiff.
     slope0 = tire_model.initial_slope(s.mf_long[0], s.mf_long[1], s.mf_long[2]) * mu * fz
-    small = np.abs(u_eff0) < 1e-6
-    k = np.where(small, slope0, fx0 / np.where(small, 1.0, u_eff0))
-    k = np.clip(k, 0.0, slope0)
+    h = 1e-4 * s.peak_long
+    h = np.where(u_eff0 < 0.0, -h, h)
+    fx_h, _ = tire_model.combined_forces(u_eff0 + h, state.slip_lat, fz, mu, mu,
+                                         s.mf_long, s.mf_lat, s.peak_long, s.peak_lat)
+    k = np.clip((fx_h - fx0) / h, 0.0, slope0)
 
-    a = dt / p.sigma_long_m
+    sigma_x = tire_model.relaxation_length(p.sigma_long_m, state.slip_long, s.peak_long)
+    a = dt / sigma_x
     b = 1.0 + a * np.abs(vx)
     g = (state.omega_rad_s * r - vx) - np.abs(vx) * state.slip_long
-    i_eff = inertia + dt * r * r * k * (a / b + d)
-    d_omega = (dt * (drive_torque_nm - r * fx0) - dt * r * k * a * g / b) / i_eff
+    # A state held at its bound cannot move further that way: no slope there.
+    limit = tire_model.slip_state_cap(speed, s.mf_long[0], s.mf_long[1], p.low_speed_m_s)
+    pinned = (np.abs(state.slip_long) >= limit * (1 - 1e-9)) & (g * state.slip_long > 0)
+    a_eff = np.where(pinned, 0.0, a)
+    i_eff = inertia + dt * r * r * k * (a_eff / b + d)
+    d_omega = (dt * (drive_torque_nm - r * fx0) - dt * r * k * a_eff * g / b) / i_eff
     omega_free = state.omega_rad_s + d_omega
 
     rolling = tire_model.rolling_resistance_force_n(fz, s.rolling_resistance
@@ -167,9 +176,11 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
         omega = couple(omega, i_eff, coupling, capacity_nm, dt)
 
     state.omega_rad_s = omega
-    state.slip_long = np.clip((state.slip_long + a * (omega * r - vx)) / b,
-                              -tire_model.SLIP_STATE_LIMIT, tire_model.SLIP_STATE_LIMIT)
-    state.slip_lat = tire_model.relax_lateral(state.slip_lat, vy, vx, p.sigma_lat_m, dt)
+    state.slip_long = np.clip((state.slip_long + a * (omega * r - vx)) / b, -limit, limit)
+    sigma_y = tire_model.relaxation_length(p.sigma_lat_m, state.slip_lat, s.peak_lat)
+    state.slip_lat = tire_model.relax_lateral(
+        state.slip_lat, vy, vx, sigma_y, dt,
+        tire_model.slip_state_cap(speed, s.mf_lat[0], s.mf_lat[1], p.low_speed_m_s))
 
     fx, fy, _, _, _ = tire_forces(state, vx, fz, p, s, mu)
     drag = -s.wading_drag_n_s2_m2 * vx * np.abs(vx) * (fz > 0)

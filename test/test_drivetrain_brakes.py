@@ -1,0 +1,87 @@
+"""Torque split and brake bias (thesis eqs. (18), (21); SPEC §6)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from car_sim.config import load_surfaces, load_vehicle
+from car_sim.model.drivetrain import driveshaft_speed, reflected_inertia, wheel_torques
+from car_sim.model.surface import SurfaceTable
+from car_sim.model.vehicle import WheelLayout
+from car_sim.model.vehicle_set import DriverInputs, VehicleSet
+
+TABLE = SurfaceTable(load_surfaces())
+
+
+def awd_mx5(front_share=0.25):
+    v = load_vehicle("mx5_nd")
+    f, r = v.axles
+    return replace(v, axles=(replace(f, drive_share=front_share),
+                             replace(r, drive_share=1.0 - front_share)))
+
+
+def test_awd_25_75_split():
+    """Thesis WF7: TorqueBias 0.25 -> 25 % of the drive torque on the front axle."""
+    layout = WheelLayout.of([awd_mx5(0.25)])
+    t = wheel_torques(np.array([2000.0]), layout.vehicle, layout.drive_weight)
+    assert t[:2].sum() == pytest.approx(500.0) and t[2:].sum() == pytest.approx(1500.0)
+    assert t[0] == t[1] and t[2] == t[3]
+
+
+def test_driveshaft_speed_and_reflected_inertia_follow_the_split():
+    """Power balance of open differentials: omega_ds = sum w_i omega_i, and the
+    reflected inertia adds up to the driveshaft inertia."""
+    layout = WheelLayout.of([awd_mx5(0.25)])
+    omega = np.array([10.0, 12.0, 20.0, 22.0])
+    ds = driveshaft_speed(omega, layout.vehicle, layout.drive_weight, 1)
+    assert ds[0] == pytest.approx(0.25 * 11.0 + 0.75 * 21.0)
+    t = wheel_torques(np.array([100.0]), layout.vehicle, layout.drive_weight)
+    assert (t * omega).sum() == pytest.approx(100.0 * ds[0])  # power in = power out
+    refl = reflected_inertia(np.array([8.0]), layout.vehicle, layout.drive_weight)
+    assert refl.sum() == pytest.approx(8.0)
+
+
+def test_truck_drives_two_of_three_axles():
+    layout = WheelLayout.of([load_vehicle("truck_3axle")])
+    t = wheel_torques(np.array([1000.0]), layout.vehicle, layout.drive_weight)
+    assert t.tolist() == [0.0, 0.0, 250.0, 250.0, 250.0, 250.0]
+
+
+def test_brake_bias_60_40():
+    """Thesis WF8: BrakeBias 0.6 -> 60 % of the brake torque on the front axle."""
+    v = load_vehicle("skyline_2000gtr")
+    vs = VehicleSet([v], TABLE)
+    s = vs.initial_state()
+    inp = DriverInputs.neutral(1, brake=1.0)
+    for _ in range(200):  # let the pedal filter settle
+        c = vs.step_controls(s, inp, np.zeros(1), 0.002)
+    out = vs.step_powertrain(s, c, np.zeros(1), 0.002)
+    _, brake, _ = vs.wheel_torques(s, c, out, np.zeros(4), 0.002)
+    assert brake.sum() == pytest.approx(v.brakes.max_torque_nm)
+    assert brake[:2].sum() / brake.sum() == pytest.approx(0.6)
+    assert brake[2:].sum() / brake.sum() == pytest.approx(0.4)
+
+
+def test_handbrake_only_on_its_axles():
+    v = load_vehicle("skyline_2000gtr")
+    vs = VehicleSet([v], TABLE)
+    s = vs.initial_state()
+    inp = DriverInputs.neutral(1)
+    inp.handbrake[:] = 1.0
+    c = vs.step_controls(s, inp, np.zeros(1), 0.002)
+    out = vs.step_powertrain(s, c, np.zeros(1), 0.002)
+    _, brake, _ = vs.wheel_torques(s, c, out, np.zeros(4), 0.002)
+    assert brake.tolist() == [0.0, 0.0, v.brakes.handbrake_torque_nm, v.brakes.handbrake_torque_nm]
+
+
+def test_abs_releases_a_locking_wheel():
+    from car_sim.model.brakes import abs_step
+    f = np.ones(2)
+    for _ in range(10):
+        f = abs_step(f, np.array([-0.5, -0.01]), np.array([20.0, 20.0]), np.array([True, True]),
+                     0.15, 30.0, 10.0, 2.0, 0.002)
+    assert f[0] < 1.0 and f[1] == 1.0
+    off = abs_step(np.ones(1), np.array([-0.5]), np.array([20.0]), np.array([False]), 0.15,
+                   30.0, 10.0, 2.0, 0.002)
+    assert off[0] == 1.0

@@ -1,0 +1,88 @@
+"""Engine: torque curve, free revving, idle, rev limiter (thesis eq. (16), WF5)."""
+
+import numpy as np
+import pytest
+
+from car_sim.config import load_vehicle
+from car_sim.model.engine import (RPM_TO_RAD_S, TorqueCurves, free_rev_step, friction_torque,
+                                  net_torque, peak_figures)
+from car_sim.model.gearbox import GEAR_NONE
+from car_sim.model.powertrain import Powertrain
+
+SKY = load_vehicle("skyline_2000gtr")
+MX5 = load_vehicle("mx5_nd")
+TRUCK = load_vehicle("truck_3axle")
+
+
+def test_torque_curve_interpolation_is_exact_piecewise_linear():
+    """One lookup serves engines with different curves; equals np.interp."""
+    engines = [SKY.engine, MX5.engine, TRUCK.engine]
+    curves = TorqueCurves([e.torque_curve for e in engines])
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        rpm = np.array([rng.uniform(0, 9000) for _ in engines])
+        got = curves(rpm)
+        for i, e in enumerate(engines):
+            xs = [p[0] for p in e.torque_curve]
+            ys = [p[1] for p in e.torque_curve]
+            assert got[i] == pytest.approx(np.interp(rpm[i], xs, ys), rel=1e-12)
+    # exactly the points at the points (Skyline's published 176 N*m @ 5600)
+    assert curves(np.array([5600.0, 4600.0, 1000.0])).tolist() == [176.0, 200.0, 2100.0]
+
+
+def test_free_revving_engine_accelerates_at_torque_over_inertia():
+    """Neutral, throttle held: d omega / dt = T_net(rpm) / I_e."""
+    pt = Powertrain([SKY.engine], [SKY.clutch], [SKY.gearbox])
+    s = pt.initial_state(gear=0)
+    s.omega_e_rad_s[:] = 3000 * RPM_TO_RAD_S
+    s.throttle[:] = 1.0
+    dt = 1e-4
+    w0 = s.omega_e_rad_s[0]
+    out = pt.step(s, np.ones(1), np.zeros(1), np.full(1, GEAR_NONE), np.zeros(1, int),
+                  np.zeros(1), np.zeros(1), dt)
+    alpha = (s.omega_e_rad_s[0] - w0) / dt
+    expected = out.engine_torque_nm[0] / SKY.engine.inertia_kg_m2
+    assert alpha == pytest.approx(expected, rel=1e-9)
+    # and the net torque is the full-load curve at full throttle
+    full = np.interp(3000, *zip(*SKY.engine.torque_curve))
+    assert out.engine_torque_nm[0] == pytest.approx(full)
+    assert free_rev_step(np.array([w0]), np.array([full]), SKY.engine.inertia_kg_m2, dt)[0] == \
+        pytest.approx(w0 + full / SKY.engine.inertia_kg_m2 * dt)
+
+
+def test_engine_braking_is_the_friction_torque_at_closed_throttle():
+    f = friction_torque(np.array([SKY.engine.rev_limit_rpm]), 15.0, 45.0, 7600.0)
+    assert f[0] == pytest.approx(45.0)
+    assert net_torque(176.0, 30.0, 0.0) == -30.0
+    assert net_torque(176.0, 30.0, 1.0) == 176.0
+
+
+def _run_neutral(throttle, seconds, dt=0.002):
+    pt = Powertrain([SKY.engine], [SKY.clutch], [SKY.gearbox])
+    s = pt.initial_state(gear=0)
+    rpms = []
+    for _ in range(int(seconds / dt)):
+        pt.step(s, np.full(1, throttle), np.zeros(1), np.full(1, GEAR_NONE), np.zeros(1, int),
+                np.zeros(1), np.zeros(1), dt)
+        rpms.append(s.rpm[0])
+    return np.array(rpms)
+
+
+def test_idle_control_holds_idle():
+    rpm = _run_neutral(0.0, 5.0)
+    assert rpm[-1] == pytest.approx(SKY.engine.idle_rpm, rel=0.01)
+    assert rpm.min() > 0.9 * SKY.engine.idle_rpm
+
+
+def test_rev_limiter_caps_free_revs():
+    rpm = _run_neutral(1.0, 5.0)
+    limit = SKY.engine.rev_limit_rpm
+    assert rpm.max() < limit * 1.02
+    assert rpm[-1000:].min() > limit - 2 * SKY.engine.rev_limit_hysteresis_rpm
+
+
+def test_peak_figures_match_the_published_skyline_values():
+    """Nissan Heritage: 118 kW @ 7000 rpm, 176 N*m @ 5600 rpm."""
+    p, p_rpm, t, t_rpm = peak_figures(SKY.engine)
+    assert p == pytest.approx(118e3, rel=0.01) and p_rpm == pytest.approx(7000.0)
+    assert (t, t_rpm) == (176.0, 5600.0)
