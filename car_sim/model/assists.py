@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from .schema import param
 
 
@@ -24,4 +26,4 @@ def traction_control_step(scale, max_driven_slip, enabled, threshold, cut_rate, 
     threshold, restored otherwise."""
     spinning = enabled & (max_driven_slip > threshold)
     new = np.where(spinning, scale - cut_rate * dt, scale + restore_rate * dt)
-    return np.where(enabled, np.clip(new, min_scale, 1.0), 1.0)
+    return np.where(enabled, clip(new, min_scale, 1.0), 1.0)

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from .schema import param, require
 
 
@@ -43,7 +45,7 @@ class BrakeParams:
 
 def filter_pedal(value, target, rise_per_s, fall_per_s, dt):
     """Rate-limited pedal [0, 1] (the thesis' filtered BrakeValue)."""
-    step = np.clip(np.clip(target, 0.0, 1.0) - value, -fall_per_s * dt, rise_per_s * dt)
+    step = clip(clip(target, 0.0, 1.0) - value, -fall_per_s * dt, rise_per_s * dt)
     return value + step
 
 
@@ -63,4 +65,4 @@ def abs_step(factor, slip_ratio, speed_m_s, enabled, threshold, release_rate, ap
     """ABS pressure factor per wheel in [0, 1] (1 = full pedal pressure)."""
     locking = enabled & (slip_ratio < -threshold) & (speed_m_s > min_speed_m_s)
     new = np.where(locking, factor - release_rate * dt, factor + apply_rate * dt)
-    return np.where(enabled, np.clip(new, 0.0, 1.0), 1.0)
+    return np.where(enabled, clip(new, 0.0, 1.0), 1.0)

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from .schema import param, require
 
 RPM_TO_RAD_S = 2.0 * np.pi / 60.0  # [rad/s per rpm]
@@ -88,11 +90,11 @@ class TorqueCurves:
 
     def __call__(self, rpm_values):
         """Torque [N*m] of each engine at its rpm (clamped to the curve ends)."""
-        x = np.clip(rpm_values, self.rpm[:, 0], self.rpm[:, -1])
+        x = clip(rpm_values, self.rpm[:, 0], self.rpm[:, -1])
         xf = x + self._offset[:, 0]
         j = np.searchsorted(self._flat_rpm, xf, side="right") - 1
         row_start = np.arange(len(x)) * self._n
-        j = np.clip(j, row_start, row_start + self._n - 2)
+        j = clip(j, row_start, row_start + self._n - 2)
         x0, x1 = self._flat_rpm[j], self._flat_rpm[j + 1]
         y0, y1 = self._flat_nm[j], self._flat_nm[j + 1]
         return y0 + (y1 - y0) * (xf - x0) / (x1 - x0)
@@ -110,7 +112,7 @@ def net_torque(full_load_nm, friction_nm, throttle):
 
 def rate_limit(value, target, rise_per_s, fall_per_s, dt):
     """Move ``value`` towards ``target`` at most ``rise``/``fall`` per second."""
-    step = np.clip(target - value, -fall_per_s * dt, rise_per_s * dt)
+    step = clip(target - value, -fall_per_s * dt, rise_per_s * dt)
     return value + step
 
 
@@ -122,7 +124,7 @@ def idle_throttle(rpm, idle_rpm, full_load_nm, friction_nm, gain):
     """
     ff = friction_nm / np.maximum(full_load_nm + friction_nm, 1e-9)
     fb = gain * (idle_rpm - rpm) / idle_rpm
-    return np.where(rpm < idle_rpm, np.clip(ff + fb, 0.0, 1.0), 0.0)
+    return np.where(rpm < idle_rpm, clip(ff + fb, 0.0, 1.0), 0.0)
 
 
 def rev_limiter(rpm, cut, rev_limit_rpm, hysteresis_rpm):

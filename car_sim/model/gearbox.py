@@ -18,6 +18,8 @@ from typing import Literal
 
 import numpy as np
 
+from .fastmath import clip
+
 from .schema import param, require
 
 GEAR_NONE = -128
@@ -73,7 +75,7 @@ class RatioTable:
 
     def gear_ratio(self, gear):
         """Signed gearbox ratio (without final drive) per vehicle."""
-        g = np.clip(gear, -1, self.n_forward)
+        g = clip(gear, -1, self.n_forward)
         return self.table[self._rows, g + 1]
 
     def total_ratio(self, gear):
@@ -143,7 +145,7 @@ def step_gearbox(state: GearboxState, p: GearboxArrays, ratios: RatioTable,
     explicit = gear_request != GEAR_NONE
     manual = ~p.automatic
     # Manual: explicit gear, or up/down from the gear engaged or being engaged.
-    seq = np.clip(state.target + np.sign(shift), -1, p.n_forward)
+    seq = clip(state.target + np.sign(shift), -1, p.n_forward)
     want = np.where(manual & explicit, gear_request, want)
     want = np.where(manual & ~explicit & (shift != 0), seq, want)
 
@@ -166,7 +168,7 @@ def step_gearbox(state: GearboxState, p: GearboxArrays, ratios: RatioTable,
                          gear_request.clip(-1, 0), auto_want)
     want = np.where(auto, auto_want, want)
 
-    want = np.where(want == GEAR_NONE, GEAR_NONE, np.clip(want, -1, p.n_forward))
+    want = np.where(want == GEAR_NONE, GEAR_NONE, clip(want, -1, p.n_forward))
     requested = (want != GEAR_NONE) & (want != current) & (want != state.target)
     guard = p.reverse_guard_speed_m_s
     refused = requested & (((want < 0) & (speed_m_s > guard)) | ((want > 0) & (speed_m_s < -guard)))

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from . import engine as eng
 from .engine import RPM_TO_RAD_S, EngineParams, TorqueCurves
 from .gearbox import GearboxArrays, GearboxParams, GearboxState, RatioTable, step_gearbox
@@ -122,7 +124,7 @@ class Powertrain:
         omega_in = driveshaft_omega_rad_s * total  # gearbox input shaft [rad/s]
 
         # Throttle: pedal filter, traction-control cut, idle control, fuel cut.
-        s.throttle = eng.rate_limit(s.throttle, np.clip(throttle_pedal, 0.0, 1.0) * throttle_scale,
+        s.throttle = eng.rate_limit(s.throttle, clip(throttle_pedal, 0.0, 1.0) * throttle_scale,
                                     self.rise, self.fall, dt)
         rpm = s.omega_e_rad_s / RPM_TO_RAD_S
         full = self.curves(rpm)
@@ -135,8 +137,8 @@ class Powertrain:
         t_engine = eng.net_torque(full, fric, a)
 
         # Clutch engagement and capacity.
-        engage = 1.0 - np.clip(clutch_pedal, 0.0, 1.0)
-        x = np.clip((rpm - self.engage_start) / (self.engage_full - self.engage_start), 0.0, 1.0)
+        engage = 1.0 - clip(clutch_pedal, 0.0, 1.0)
+        x = clip((rpm - self.engage_start) / (self.engage_full - self.engage_start), 0.0, 1.0)
         auto_engage = x * x * (3.0 - 2.0 * x)
         # An automatic clutch stays shut once locked while the input shaft
         # turns above the engagement start (no slip at cruise).
@@ -161,7 +163,7 @@ class Powertrain:
         # instead of chattering around zero slip.
         slip = s.omega_e_rad_s - omega_in
         band = 2.0 * dt * capacity / self.inertia
-        t_slip = capacity * np.clip(slip / np.maximum(band, 1e-9), -1.0, 1.0)
+        t_slip = capacity * clip(slip / np.maximum(band, 1e-9), -1.0, 1.0)
         t_clutch = np.where(locked, t_engine, t_slip)
         omega_free = s.omega_e_rad_s + dt * (t_engine - t_clutch) / self.inertia
         # Lock when the slip closes -- crossed since the last tick (the

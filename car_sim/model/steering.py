@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from .schema import param, require
 
 
@@ -41,7 +43,7 @@ class SteeringParams:
 
 def max_steer_angle(speed_m_s, low_angle, high_angle, low_speed, high_speed):
     """Speed-dependent steering limit [rad]: linear between the two speeds."""
-    t = np.clip((np.abs(speed_m_s) - low_speed) / (high_speed - low_speed), 0.0, 1.0)
+    t = clip((np.abs(speed_m_s) - low_speed) / (high_speed - low_speed), 0.0, 1.0)
     return low_angle + (high_angle - low_angle) * t
 
 
@@ -49,9 +51,9 @@ def step_steer_angle(angle, steer_input, speed_m_s, p_low, p_high, low_speed, hi
                      rate_rad_s, dt):
     """Rate-limited road-wheel angle of the reference axle [rad]."""
     limit = max_steer_angle(speed_m_s, p_low, p_high, low_speed, high_speed)
-    target = np.clip(steer_input, -1.0, 1.0) * limit
-    step = np.clip(target - angle, -rate_rad_s * dt, rate_rad_s * dt)
-    return np.clip(angle + step, -limit, limit)
+    target = clip(steer_input, -1.0, 1.0) * limit
+    step = clip(target - angle, -rate_rad_s * dt, rate_rad_s * dt)
+    return clip(angle + step, -limit, limit)
 
 
 def ackermann_angles(axle_angle, wheel_y_m, lever_m, ackermann):

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from .schema import param, require
 
 
@@ -80,7 +82,7 @@ def suspension_force(length_m, compression_rate_m_s, in_contact, rest_length_m,
     """
     spring = stiffness_n_m * (rest_length_m - length_m)
     damper = damping_n_s_m * compression_rate_m_s
-    force = np.clip(spring + damper, force_min_n, force_max_n)
+    force = clip(spring + damper, force_min_n, force_max_n)
     bump = bump_stop_stiffness_n_m * np.maximum(min_length_m + bump_stop_range_m - length_m, 0.0)
     return np.where(in_contact, force + bump, 0.0)
 

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from .schema import param, require
 
 G = 9.80665  # [m/s^2] standard gravity
@@ -96,7 +98,7 @@ def load_sensitive_mu(mu, fz_n, nominal_load_n, load_sensitivity):
     The factor is kept within [0.5, 1.5] so extreme loads stay physical.
     """
     factor = 1.0 - load_sensitivity * (fz_n - nominal_load_n) / nominal_load_n
-    return mu * np.clip(factor, 0.5, 1.5)
+    return mu * clip(factor, 0.5, 1.5)
 
 
 def combined_forces(slip_long, slip_lat, fz_n, mu_x, mu_y,
@@ -126,7 +128,7 @@ def initial_slope(B, C, D):
 
 def low_speed_weight(speed_m_s, low_speed_m_s):
     """1 at standstill, fading smoothly (cosine) to 0 at ``low_speed_m_s``."""
-    s = np.clip(np.abs(speed_m_s) / low_speed_m_s, 0.0, 1.0)
+    s = clip(np.abs(speed_m_s) / low_speed_m_s, 0.0, 1.0)
     return 0.5 * (1.0 + np.cos(np.pi * s))
 
 
@@ -169,7 +171,7 @@ def slip_state_cap(speed_m_s, B, C, low_speed_m_s):
     wind up further, and a wheel that slid to a stop springs back by
     millimetres, not by the relaxation length.
     """
-    t = np.clip(np.abs(speed_m_s) / low_speed_m_s, 0.0, 1.0)
+    t = clip(np.abs(speed_m_s) / low_speed_m_s, 0.0, 1.0)
     rest = 1.0 / (B * C)
     return rest + (SLIP_STATE_LIMIT - rest) * t
 
@@ -182,7 +184,7 @@ def relax_lateral(state, lateral_velocity_m_s, long_speed_m_s, relaxation_length
     """
     a = dt / relaxation_length_m
     new = (state - a * lateral_velocity_m_s) / (1.0 + a * np.abs(long_speed_m_s))
-    return np.clip(new, -cap, cap)
+    return clip(new, -cap, cap)
 
 
 def slip_angle_rad(slip_lat):

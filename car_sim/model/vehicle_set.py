@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .fastmath import clip
+
 from . import brakes as brk
 from . import drivetrain as dt_model
 from . import steering as steer_model
@@ -196,8 +198,8 @@ class VehicleSet:
         axle_angle = s.steer_angle_rad[L.vehicle] * L.steering_mult
         wheel_angle = steer_model.ackermann_angles(axle_angle, L.y_m, L.steer_lever_m,
                                                    st["ackermann"][L.vehicle])
-        return Controls(np.clip(inp.throttle, 0.0, 1.0), s.brake_pedal,
-                        np.clip(inp.clutch, 0.0, 1.0), np.clip(inp.handbrake, 0.0, 1.0),
+        return Controls(clip(inp.throttle, 0.0, 1.0), s.brake_pedal,
+                        clip(inp.clutch, 0.0, 1.0), clip(inp.handbrake, 0.0, 1.0),
                         s.steer_angle_rad, wheel_angle, inp.gear_request, inp.shift)
 
     def step_powertrain(self, s: VehicleSetState, c: Controls, speed_m_s, dt) -> PowertrainOutput:

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fastmath import clip
+
 from . import tire as tire_model
 
 
@@ -153,7 +155,7 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
     h = np.where(u_eff0 < 0.0, -h, h)
     fx_h, _ = tire_model.combined_forces(u_eff0 + h, state.slip_lat, fz, mu, mu,
                                          s.mf_long, s.mf_lat, s.peak_long, s.peak_lat)
-    k = np.clip((fx_h - fx0) / h, 0.0, slope0)
+    k = clip((fx_h - fx0) / h, 0.0, slope0)
 
     sigma_x = tire_model.relaxation_length(p.sigma_long_m, state.slip_long, s.peak_long)
     a = dt / sigma_x
@@ -176,7 +178,7 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
         omega = couple(omega, i_eff, coupling, capacity_nm, dt)
 
     state.omega_rad_s = omega
-    state.slip_long = np.clip((state.slip_long + a * (omega * r - vx)) / b, -limit, limit)
+    state.slip_long = clip((state.slip_long + a * (omega * r - vx)) / b, -limit, limit)
     sigma_y = tire_model.relaxation_length(p.sigma_lat_m, state.slip_lat, s.peak_lat)
     state.slip_lat = tire_model.relax_lateral(
         state.slip_lat, vy, vx, sigma_y, dt,
@@ -205,7 +207,7 @@ def couple(omega, inertia, coupling: Coupling, capacity_nm, dt):
     comp = np.bincount(key, weights=1.0 / (inertia[w] * n * n), minlength=2 * coupling.n_pairs)
     mean_a, mean_b = sums[0::2], sums[1::2]
     torque = (mean_a - mean_b) / (dt * (comp[0::2] + comp[1::2]))
-    torque = np.clip(torque, -capacity_nm, capacity_nm)
+    torque = clip(torque, -capacity_nm, capacity_nm)
     sign = np.where(coupling.side == 0, -1.0, 1.0)
     out = omega.copy()
     out[w] += sign * torque[coupling.pair] * dt / (n * inertia[w])
