@@ -173,6 +173,8 @@ def _describe(tp: Any, meta: Mapping[str, Any]) -> str:
     if origin is Union:
         inner = [a for a in get_args(tp) if a is not type(None)]
         return _describe(inner[0], meta) + " or null"
+    if origin is dict:
+        return f"a mapping of names to {_describe(get_args(tp)[1], meta)}"
     if _is_dataclass_type(tp):
         return f"a mapping of {tp.__name__} fields"
     return str(tp)
@@ -227,6 +229,16 @@ def _convert(tp: Any, value: Any, meta: Mapping[str, Any], source: str, path: st
             _convert(t, v, meta, source, f"{path}[{i}]")
             for i, (t, v) in enumerate(zip(item_tps, value))
         )
+    if origin is dict:
+        key_tp, val_tp = get_args(tp)
+        if not isinstance(value, Mapping):
+            raise ConfigError(source, path, value, _describe(tp, meta))
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str) or not k:
+                raise ConfigError(source, path, k, "non-empty string keys")
+            out[k] = _convert(val_tp, v, meta, source, _join(path, k))
+        return out
     if _is_dataclass_type(tp):
         return build(tp, value, source, path)
     raise TypeError(f"unsupported field type {tp!r} at {path}")  # programming error

@@ -10,7 +10,7 @@ chassis:
   mass_kg: 1058.0            # [BR]
   cg_x_m: 1.155              # [BR] 50:50 weight distribution: half of 2.310 m
   cg_height_m: 0.46          # est.
-  inertia_kg_m2: [330.0, 1200.0, 1300.0]   # est.
+  inertia_kg_m2: [330.0, 1411.0, 1450.0]   # est. roll; pitch = m a b (dynamic index 1); yaw est.
   body:
     length_m: 3.915          # [BR] 3915 mm
     width_m: 1.735           # [BR] 1735 mm

@@ -14,7 +14,7 @@ chassis:
   mass_kg: 1100.0            # [NH] curb mass (no driver)
   cg_x_m: 1.362              # est. 53 % front static load: 0.53 * 2.570 m ahead of rear axle
   cg_height_m: 0.50          # est.
-  inertia_kg_m2: [420.0, 1500.0, 1650.0]   # est. (roll, pitch, yaw) for a 4.4 m saloon
+  inertia_kg_m2: [420.0, 1810.0, 1900.0]   # est. roll; pitch = m a b (dynamic index 1, typical of saloons); yaw est.
   body:
     length_m: 4.40           # [GTR] ~4.4 m overall (approx.)
     width_m: 1.61            # [GTR] 1610 mm

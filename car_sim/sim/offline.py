@@ -1,0 +1,155 @@
+"""Offline simulation (no ROS): the model and the pybullet world stepped
+directly, in the same order the node graph uses each tick.
+
+    controls -> powertrain (last tick's driveshaft speed) -> wheel torques
+    -> rays, suspension -> tires, wheel spin -> forces on the chassis -> step
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..config import config_dir, load_surfaces, load_vehicle, load_yaml
+from ..model.schema import ConfigError, build
+from ..model.surface import SurfaceTable
+from ..model.vehicle import VehicleParams
+from ..model.vehicle_set import DriverInputs, VehicleSet
+from ..world.layout import WorldParams
+
+
+def load_world(name_or_path: str) -> WorldParams:
+    p = Path(name_or_path)
+    if p.suffix not in (".yaml", ".yml"):
+        p = config_dir() / "worlds" / f"{name_or_path}.yaml"
+        if not p.is_file():
+            known = sorted(x.stem for x in (config_dir() / "worlds").glob("*.yaml"))
+            raise ConfigError("worlds", "", name_or_path,
+                              f"a world name ({', '.join(known)}) or a YAML path")
+    return build(WorldParams, load_yaml(p), source=str(p))
+
+
+@dataclass
+class Telemetry:
+    """What one tick produced, per wheel and per vehicle (views, not copies)."""
+
+    fx_n: np.ndarray
+    fy_n: np.ndarray
+    fz_n: np.ndarray
+    drive_nm: np.ndarray
+    brake_nm: np.ndarray
+    surface_id: np.ndarray
+    contact: np.ndarray
+    length_m: np.ndarray
+
+
+class OfflineSim:
+    def __init__(self, vehicles: list[VehicleParams] | list[str], world="proving_ground",
+                 spawns=None, rate_hz: float = 500.0, gui: bool = False, gear: int = 0):
+        from ..world.bullet import BulletWorld  # pybullet only here
+
+        self.vehicles = [load_vehicle(v) if isinstance(v, str) else v for v in vehicles]
+        self.world_params = load_world(world) if isinstance(world, str) else world
+        self.table = SurfaceTable(load_surfaces())
+        self.vs = VehicleSet(self.vehicles, self.table)
+        self.state = self.vs.initial_state(gear)
+        self.world = BulletWorld(self.world_params, self.table, gui=gui, rate_hz=rate_hz)
+        self.dt = self.world.dt
+        poses = [self.resolve_spawn(s, i) for i, s in enumerate(spawns or [None] * len(vehicles))]
+        self.world.add_vehicles(self.vehicles, poses)
+        self.n = len(self.vehicles)
+        self.t = 0.0
+        self.tick = 0
+        self.telemetry: Telemetry | None = None
+        self.cs = self.world.chassis_state()
+        self._steer = np.zeros(self.vs.n_wheels)
+        L = self.vs.layout
+        self._aero_x = np.array([
+            v.axles[-1].x_m + v.aero.downforce_front_share * v.wheelbase_m - v.chassis.cg_x_m
+            for v in self.vehicles])
+        self._wheel_vehicle = L.vehicle
+
+    def resolve_spawn(self, spawn, index=0):
+        """A spawn name of the world, an (x, y, yaw) tuple, or None (lined up)."""
+        if spawn is None:
+            names = self.world_params.spawns or {}
+            base = names.get("straight") or names.get("origin")
+            x, y, yaw = (base.xy_m[0], base.xy_m[1], base.yaw_rad) if base else (0.0, 0.0, 0.0)
+            return (x, y - 8.0 * index, yaw)
+        if isinstance(spawn, str):
+            spawns = self.world_params.spawns or {}
+            if spawn not in spawns:
+                raise ConfigError(self.world_params.name, "spawns", spawn,
+                                  f"one of {', '.join(sorted(spawns))}")
+            s = spawns[spawn]
+            return (s.xy_m[0], s.xy_m[1], s.yaw_rad)
+        return tuple(float(x) for x in spawn)
+
+    # -- state views --------------------------------------------------------
+    def forward_speed(self, cs=None):
+        cs = cs or self.cs
+        return np.einsum("ij,ij->i", cs.velocity, cs.rotation[:, :, 0])
+
+    def base_link_position(self, cs=None):
+        cs = cs or self.cs
+        com = np.array(self.world.com_offset)
+        return cs.position - np.einsum("vij,vj->vi", cs.rotation, com)
+
+    def yaw(self, cs=None):
+        cs = cs or self.cs
+        return np.arctan2(cs.rotation[:, 1, 0], cs.rotation[:, 0, 0])
+
+    # -- stepping -----------------------------------------------------------
+    def step(self, inputs: DriverInputs):
+        vs, s, dt, w = self.vs, self.state, self.dt, self.world
+        cs = self.cs
+        speed = self.forward_speed(cs)
+        controls = vs.step_controls(s, inputs, speed, dt)
+        out = vs.step_powertrain(s, controls, speed, dt)
+        wc = w.cast_rays(cs, controls.wheel_angle_rad)
+        drive, brake, refl = vs.wheel_torques(s, controls, out, np.abs(wc.vx_m_s), dt)
+        res = vs.step_wheels(s, wc.vx_m_s, wc.vy_m_s, wc.fz_n, wc.surface_id, drive, brake,
+                             refl, dt)
+        fx = np.where(wc.hit, res.fx_n, 0.0)
+        fy = np.where(wc.hit, res.fy_n, 0.0)
+        force, torque = self._aero(cs)
+        w.apply_and_step(cs, wc, fx, fy, force, torque)
+        self.t += dt
+        self.tick += 1
+        self.cs = w.chassis_state()
+        self.telemetry = Telemetry(fx, fy, wc.fz_n, drive, brake, wc.surface_id, wc.hit,
+                                   wc.length_m)
+        self.last = (controls, out, wc, res)
+        return self.last
+
+    def _aero(self, cs):
+        vs = self.vs
+        v = cs.velocity
+        speed = np.linalg.norm(v, axis=1)
+        q = 0.5 * vs.air_density * speed * speed
+        drag = -(0.5 * vs.air_density * vs.drag_area_m2 * speed)[:, None] * v
+        down = -(q * vs.downforce_area_m2)[:, None] * cs.rotation[:, :, 2]
+        arm = cs.rotation[:, :, 0] * self._aero_x[:, None]
+        return drag + down, np.cross(arm, down)
+
+    def set_speed(self, i: int, speed_m_s: float):
+        """Give vehicle ``i`` a forward speed with wheels rolling (no slip)."""
+        import pybullet
+        body = self.world.bodies[i]
+        fwd = self.cs.rotation[i, :, 0] * speed_m_s
+        pybullet.resetBaseVelocity(body, fwd.tolist(), [0, 0, 0], physicsClientId=self.world.cid)
+        wheels = self._wheel_vehicle == i
+        self.state.wheels.omega_rad_s[wheels] = speed_m_s / self.vs.tire.radius_m[wheels]
+        self.cs = self.world.chassis_state()
+
+    def settle(self, seconds: float = 1.5, brake: float = 0.0):
+        """Let the cars settle on their springs (handbrake on unless told otherwise)."""
+        inp = DriverInputs.neutral(self.n, brake=brake)
+        inp.handbrake[:] = 1.0
+        for _ in range(int(round(seconds / self.dt))):
+            self.step(inp)
+
+    def close(self):
+        self.world.close()

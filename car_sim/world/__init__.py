@@ -1,0 +1,1 @@
+"""The world: layouts (pure) and the pybullet adapter (:mod:`.bullet`)."""

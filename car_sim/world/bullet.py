@@ -1,0 +1,388 @@
+"""The pybullet world: chassis bodies, ground, raycast wheels.
+
+This is the only module that imports pybullet.  Per tick, for every wheel of
+every vehicle at once:
+
+1. one ``rayTestBatch`` from each wheel's top mount down the body's -z axis
+   over ``max_length + radius`` (thesis eq. (1));
+2. the hit resolves to a surface (by body); roughness perturbs the length
+   deterministically, sink depth lowers the contact on loose ground;
+3. suspension force from the spring length and the analytic compression
+   rate, tire forces from the model (:class:`car_sim.model.vehicle_set.VehicleSet`);
+4. the forces of all wheels and aero are summed into one force and one
+   torque per chassis, applied at the centre of mass, and the world steps.
+
+Chassis are single rigid bodies with the preset's mass, inertia and centre
+of mass; they collide with each other and with obstacles, not with the rays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import os
+import sys
+
+import numpy as np
+
+
+class _QuietStdout:
+    """pybullet prints banners on the C-level stdout (build time at import,
+    ``argv[0]=`` at connect); keep stdout clean for ``--json`` output."""
+
+    def __enter__(self):
+        sys.stdout.flush()
+        self._saved = os.dup(1)
+        self._null = open(os.devnull, "w")
+        os.dup2(self._null.fileno(), 1)
+
+    def __exit__(self, *exc):
+        os.dup2(self._saved, 1)
+        os.close(self._saved)
+        self._null.close()
+        return False
+
+
+with _QuietStdout():
+    import pybullet
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402
+
+from ..model.schema import ConfigError
+from ..model.surface import SurfaceTable
+from ..model.suspension import suspension_force
+from ..model.vehicle import VehicleParams
+from . import roughness
+from .layout import WorldParams
+
+# Collision filter groups.  pybullet's rays carry group 1 and the mask we
+# give them; the ground answers rays and chassis but not other ground (static
+# pairs overlapping cost a lot in the broadphase), chassis collide with the
+# ground and with each other, and rays see only the ground.
+GROUP_RAY = 1
+GROUP_CHASSIS = 2
+GROUP_GROUND = 4
+PATCH_RAISE_M = 0.002  # patches sit this far above the base ground
+DEFAULT_HZ = 500.0
+
+
+def quat_to_matrix(q):
+    """Rotation matrices (N, 3, 3) from pybullet quaternions (N, 4) [x, y, z, w]."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    m = np.empty((len(q), 3, 3))
+    m[:, 0, 0] = 1 - 2 * (yy + zz)
+    m[:, 0, 1] = 2 * (xy - wz)
+    m[:, 0, 2] = 2 * (xz + wy)
+    m[:, 1, 0] = 2 * (xy + wz)
+    m[:, 1, 1] = 1 - 2 * (xx + zz)
+    m[:, 1, 2] = 2 * (yz - wx)
+    m[:, 2, 0] = 2 * (xz - wy)
+    m[:, 2, 1] = 2 * (yz + wx)
+    m[:, 2, 2] = 1 - 2 * (xx + yy)
+    return m
+
+
+@dataclass
+class ChassisState:
+    """Per vehicle, world frame: centre-of-mass position and velocities."""
+
+    position: np.ndarray      # (V, 3)
+    quaternion: np.ndarray    # (V, 4) x, y, z, w
+    rotation: np.ndarray      # (V, 3, 3) body -> world
+    velocity: np.ndarray      # (V, 3)
+    angular_velocity: np.ndarray  # (V, 3)
+
+
+@dataclass
+class WheelContact:
+    """Per wheel results of one tick's rays and forces (world frame)."""
+
+    hit: np.ndarray
+    length_m: np.ndarray          # spring length
+    compression_rate_m_s: np.ndarray
+    fz_n: np.ndarray              # suspension force = normal load
+    surface_id: np.ndarray
+    point: np.ndarray             # (W, 3) contact point
+    normal: np.ndarray            # (W, 3)
+    forward: np.ndarray           # (W, 3) wheel heading on the ground
+    left: np.ndarray              # (W, 3)
+    vx_m_s: np.ndarray            # contact velocity along forward
+    vy_m_s: np.ndarray            # contact velocity along left
+    mount: np.ndarray             # (W, 3) mount point
+
+
+class BulletWorld:
+    """A pybullet world of one :class:`WorldParams` and many vehicles."""
+
+    def __init__(self, world: WorldParams, surfaces: SurfaceTable, gui: bool = False,
+                 rate_hz: float = DEFAULT_HZ, source: str = "world"):
+        for name in sorted(world.surfaces_used()):
+            if name not in surfaces.index:
+                raise ConfigError(source, "surface", name,
+                                  f"a surface of surfaces.yaml ({', '.join(surfaces.names)})")
+        if not (10.0 <= rate_hz <= 10000.0):
+            raise ConfigError("world", "rate_hz", rate_hz, "a rate in [10, 10000] Hz")
+        self.params = world
+        self.surfaces = surfaces
+        self.dt = 1.0 / rate_hz
+        self.gui = gui
+        with _QuietStdout():
+            self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        self.cid = self.client._client
+        c = self.client
+        c.resetSimulation()
+        c.setGravity(0.0, 0.0, -9.80665)
+        c.setTimeStep(self.dt)
+        c.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1)
+        if gui:
+            c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
+        self._surface_of_body = {}
+        self._build_world()
+        self.vehicles: list[VehicleParams] = []
+        self.bodies: list[int] = []
+
+    # -- world ----------------------------------------------------------
+    def _color(self, surface: str, obstacle=False):
+        if obstacle:
+            return [0.9, 0.45, 0.1, 1.0]
+        return list(self.surfaces.color_rgba[self.surfaces.id_of(surface)])
+
+    def _static_box(self, surface, center, half, orn=(0, 0, 0, 1), obstacle=False):
+        c = self.client
+        col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+        vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                  rgbaColor=self._color(surface, obstacle)) if self.gui else -1
+        body = c.createMultiBody(0.0, col, vis, basePosition=center, baseOrientation=orn)
+        c.setCollisionFilterGroupMask(body, -1, GROUP_GROUND, GROUP_RAY | GROUP_CHASSIS)
+        self._surface_of_body[body] = self.surfaces.id_of(surface)
+        return body
+
+    def _build_world(self):
+        w = self.params
+        g = w.ground
+        self._static_box(g.surface, [g.center_m[0], g.center_m[1], -0.5],
+                         [g.size_m[0] / 2, g.size_m[1] / 2, 0.5])
+        c = self.client
+        for p in w.patches:
+            orn = c.getQuaternionFromEuler([0.0, 0.0, p.yaw_rad])
+            self._static_box(p.surface, [p.center_m[0], p.center_m[1], 0.0],
+                             [p.size_m[0] / 2, p.size_m[1] / 2, PATCH_RAISE_M], orn)
+        for s in w.slopes:
+            theta = math.atan(s.grade)
+            run, rise, t = s.length_m, s.length_m * s.grade, 0.5
+            n = np.array([-math.sin(theta), 0.0, math.cos(theta)])
+            mid = np.array([s.start_m[0] + run / 2, s.start_m[1], rise / 2])
+            center = mid - n * t / 2
+            orn = c.getQuaternionFromEuler([0.0, -theta, 0.0])
+            self._static_box(s.surface, center.tolist(),
+                             [run / math.cos(theta) / 2, s.width_m / 2, t / 2], orn)
+            if s.plateau_m > 0:
+                self._static_box(s.surface, [s.start_m[0] + run + s.plateau_m / 2, s.start_m[1],
+                                             rise / 2],
+                                 [s.plateau_m / 2, s.width_m / 2, rise / 2])
+        for b in w.boxes:
+            orn = c.getQuaternionFromEuler(list(b.rpy_rad))
+            self._static_box(b.surface, list(b.center_m), [x / 2 for x in b.size_m], orn,
+                             b.obstacle)
+        for h in w.heightfields:
+            self._heightfield(h)
+
+    def _heightfield(self, h):
+        c = self.client
+        rows = int(round(h.size_m[1] / h.cell_m)) + 1
+        cols = int(round(h.size_m[0] / h.cell_m)) + 1
+        rng = np.random.default_rng(h.seed)
+        z = rng.normal(size=(rows, cols))
+        for _ in range(3):  # smooth: 3 passes of a 3x3 box filter
+            p = np.pad(z, 1, mode="edge")
+            z = sum(p[i:i + rows, j:j + cols] for i in range(3) for j in range(3)) / 9.0
+        z *= h.amplitude_m / max(np.abs(z).max(), 1e-12)
+        # taper to zero at the edges so the field joins the ground
+        wy = np.minimum(1.0, np.minimum(np.arange(rows), np.arange(rows)[::-1]) / 4.0)
+        wx = np.minimum(1.0, np.minimum(np.arange(cols), np.arange(cols)[::-1]) / 4.0)
+        z = z * wy[:, None] * wx[None, :] + h.amplitude_m  # all above the ground plane
+        col = c.createCollisionShape(pybullet.GEOM_HEIGHTFIELD, meshScale=[h.cell_m, h.cell_m, 1.0],
+                                     heightfieldData=z.ravel().tolist(),
+                                     numHeightfieldRows=cols, numHeightfieldColumns=rows)
+        zmid = 0.5 * (z.max() + z.min()) - h.amplitude_m
+        body = c.createMultiBody(0.0, col, -1, basePosition=[h.center_m[0], h.center_m[1], zmid])
+        if self.gui:
+            c.changeVisualShape(body, -1, rgbaColor=self._color(h.surface))
+        c.setCollisionFilterGroupMask(body, -1, GROUP_GROUND, GROUP_RAY | GROUP_CHASSIS)
+        self._surface_of_body[body] = self.surfaces.id_of(h.surface)
+
+    # -- vehicles -------------------------------------------------------
+    def add_vehicles(self, vehicles: list[VehicleParams], poses):
+        """Create chassis bodies; ``poses`` are (x, y, yaw) of base_link on the ground.
+
+        Each car starts at its unloaded ride height (springs at free length,
+        wheels touching) and settles under its weight.
+        """
+        c = self.client
+        self.vehicles = list(vehicles)
+        mounts, lengths, radii = [], [], []
+        susp = {k: [] for k in ("rest", "k", "c", "fmin", "fmax", "lmin", "bsr", "bsk", "lmax")}
+        self.com_offset = []
+        for v, (x, y, yaw) in zip(self.vehicles, poses):
+            ch = v.chassis
+            b = ch.body
+            com = np.array([ch.cg_x_m, 0.0, ch.cg_height_m])  # in base_link
+            half = [b.length_m / 2, b.width_m / 2, b.height_m / 2]
+            col = c.createCollisionShape(
+                pybullet.GEOM_BOX, halfExtents=half,
+                collisionFramePosition=(np.array([b.center_x_m, 0.0, b.center_z_m]) - com).tolist())
+            vis = c.createVisualShape(
+                pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.75, 0.1, 0.1, 1.0],
+                visualFramePosition=(np.array([b.center_x_m, 0.0, b.center_z_m]) - com).tolist()
+            ) if self.gui else -1
+            cy, sy = math.cos(yaw), math.sin(yaw)
+            pos = [x + cy * com[0], y + sy * com[0], com[2] + self._ground_z(x, y)]
+            body = c.createMultiBody(ch.mass_kg, col, vis, basePosition=pos,
+                                     baseOrientation=c.getQuaternionFromEuler([0, 0, yaw]))
+            c.changeDynamics(body, -1, localInertiaDiagonal=list(ch.inertia_kg_m2),
+                             linearDamping=0.0, angularDamping=0.0, lateralFriction=0.6,
+                             restitution=0.0)
+            c.setCollisionFilterGroupMask(body, -1, GROUP_CHASSIS, GROUP_GROUND | GROUP_CHASSIS)
+            self.bodies.append(body)
+            self.com_offset.append(com)
+            for a in v.axles:
+                s = a.suspension
+                for side in (1.0, -1.0):
+                    mounts.append([a.x_m - com[0], side * a.track_m / 2,
+                                   s.rest_length_m + a.tire.radius_m - com[2]])
+                    radii.append(a.tire.radius_m)
+                    for key, val in (("rest", s.rest_length_m), ("k", s.stiffness_n_m),
+                                     ("c", s.damping_n_s_m), ("fmin", s.force_min_n),
+                                     ("fmax", s.force_max_n), ("lmin", s.min_length_m),
+                                     ("bsr", s.bump_stop_range_m),
+                                     ("bsk", s.bump_stop_stiffness_n_m), ("lmax", s.max_length_m)):
+                        susp[key].append(val)
+        self.mount_local = np.array(mounts)             # (W, 3) from the CoM, body frame
+        self.radius = np.array(radii)
+        self.susp = {k: np.array(val) for k, val in susp.items()}
+        self.wheel_vehicle = np.repeat(np.arange(len(self.vehicles)),
+                                       [2 * len(v.axles) for v in self.vehicles])
+        self.ray_length = self.susp["lmax"] + self.radius + 0.05
+        self.body_surface = np.full(max(self._surface_of_body) + 1 + len(self.bodies), -1)
+        for body, sid in self._surface_of_body.items():
+            self.body_surface[body] = sid
+        self.mass = np.array([v.chassis.mass_kg for v in self.vehicles])
+        sink = self.surfaces.sink_depth_m
+        self._max_sink = float(sink.max()) if len(sink) else 0.0
+
+    def _ground_z(self, x, y):
+        hit = self.client.rayTest([x, y, 200.0], [x, y, -10.0])[0]
+        return hit[3][2] if hit[0] >= 0 else 0.0
+
+    def chassis_state(self) -> ChassisState:
+        cid = self.cid
+        n = len(self.bodies)
+        pos = np.empty((n, 3))
+        quat = np.empty((n, 4))
+        vel = np.empty((n, 3))
+        ang = np.empty((n, 3))
+        get_pose, get_vel = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
+        for i, body in enumerate(self.bodies):
+            p, q = get_pose(body, physicsClientId=cid)
+            v, w = get_vel(body, physicsClientId=cid)
+            pos[i], quat[i], vel[i], ang[i] = p, q, v, w
+        return ChassisState(pos, quat, quat_to_matrix(quat), vel, ang)
+
+    def cast_rays(self, cs: ChassisState, wheel_angle_rad) -> WheelContact:
+        """One ``rayTestBatch`` for all wheels; suspension forces; contact frames."""
+        R = cs.rotation[self.wheel_vehicle]                  # (W, 3, 3)
+        mount = cs.position[self.wheel_vehicle] + np.einsum("wij,wj->wi", R, self.mount_local)
+        up = R[:, :, 2]
+        to = mount - up * (self.ray_length + self._max_sink)[:, None]
+        results = pybullet.rayTestBatch(mount.tolist(), to.tolist(),
+                                        collisionFilterMask=GROUP_GROUND,
+                                        physicsClientId=self.cid)
+        n = len(results)
+        body = np.fromiter((r[0] for r in results), dtype=np.int64, count=n)
+        frac = np.fromiter((r[2] for r in results), dtype=float, count=n)
+        point = np.array([r[3] for r in results], dtype=float)
+        normal = np.array([r[4] for r in results], dtype=float)
+        hit = body >= 0
+        sid = np.where(hit, self.body_surface[np.maximum(body, 0)], 0)
+        s = self.surfaces
+        dist = frac * (self.ray_length + self._max_sink)
+        rough = s.roughness_m[sid] * roughness.noise(point[:, 0], point[:, 1],
+                                                     self.params.roughness_seed)
+        dist = dist + s.sink_depth_m[sid] + rough
+        length = dist - self.radius
+        sp = self.susp
+        contact = hit & (length <= sp["lmax"])
+        length = np.where(contact, length, sp["lmax"])
+        # Analytic compression rate: mount velocity along the ray (ground static).
+        r_mount = mount - cs.position[self.wheel_vehicle]
+        v_mount = cs.velocity[self.wheel_vehicle] + np.cross(cs.angular_velocity[self.wheel_vehicle],
+                                                             r_mount)
+        rate = -np.einsum("ij,ij->i", v_mount, up)
+        fz = suspension_force(length, rate, contact, sp["rest"], sp["k"], sp["c"], sp["fmin"],
+                              sp["fmax"], sp["lmin"], sp["bsr"], sp["bsk"])
+        # Contact point below the mount along the ray; wheel frame on the ground.
+        point = mount - up * (length + self.radius)[:, None]
+        normal = np.where(contact[:, None], normal, up)
+        ca, sa = np.cos(wheel_angle_rad), np.sin(wheel_angle_rad)
+        heading = R[:, :, 0] * ca[:, None] + R[:, :, 1] * sa[:, None]
+        fwd = heading - np.einsum("ij,ij->i", heading, normal)[:, None] * normal
+        fwd /= np.linalg.norm(fwd, axis=1, keepdims=True)
+        left = np.cross(normal, fwd)
+        r_contact = point - cs.position[self.wheel_vehicle]
+        v_contact = cs.velocity[self.wheel_vehicle] + np.cross(
+            cs.angular_velocity[self.wheel_vehicle], r_contact)
+        vx = np.einsum("ij,ij->i", v_contact, fwd)
+        vy = np.einsum("ij,ij->i", v_contact, left)
+        return WheelContact(contact, length, rate, fz, sid, point, normal, fwd, left, vx, vy,
+                            mount)
+
+    def apply_and_step(self, cs: ChassisState, wc: WheelContact, fx, fy, extra_force=None,
+                       extra_torque=None):
+        """Sum the ground's reaction at every contact -- the normal load along
+        the ground normal, tire forces in the contact plane -- into one force
+        and torque per chassis; step.
+
+        The thesis pushed along the mount's up axis; with the body pitched
+        (unequal sag, braking) that axis leans, and the spring force would
+        gain a horizontal part the ground never supplies (a parked car would
+        drive itself).  The linkage carries that part; the ground reacts
+        along its normal.
+        """
+        f = (wc.normal * wc.fz_n[:, None] + wc.forward * fx[:, None] + wc.left * fy[:, None])
+        r = wc.point - cs.position[self.wheel_vehicle]
+        tau = np.cross(r, f)
+        n = len(self.bodies)
+        force = np.zeros((n, 3))
+        torque = np.zeros((n, 3))
+        np.add.at(force, self.wheel_vehicle, f)
+        np.add.at(torque, self.wheel_vehicle, tau)
+        if extra_force is not None:
+            force += extra_force
+        if extra_torque is not None:
+            torque += extra_torque
+        cid = self.cid
+        apply_f, apply_t = pybullet.applyExternalForce, pybullet.applyExternalTorque
+        frame = pybullet.WORLD_FRAME
+        fl, tl, pl = force.tolist(), torque.tolist(), cs.position.tolist()
+        for i, body in enumerate(self.bodies):
+            apply_f(body, -1, fl[i], pl[i], frame, physicsClientId=cid)
+            apply_t(body, -1, tl[i], frame, physicsClientId=cid)
+        pybullet.stepSimulation(physicsClientId=cid)
+        return force, torque
+
+    def reset_vehicle(self, i, x, y, yaw, speed_m_s=0.0):
+        """Place vehicle ``i``'s base_link at (x, y, yaw) at unloaded ride height."""
+        c = self.client
+        com = self.com_offset[i]
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        pos = [x + cy * com[0], y + sy * com[0], com[2] + self._ground_z(x, y)]
+        c.resetBasePositionAndOrientation(self.bodies[i], pos, c.getQuaternionFromEuler([0, 0, yaw]))
+        c.resetBaseVelocity(self.bodies[i], [cy * speed_m_s, sy * speed_m_s, 0.0], [0, 0, 0])
+
+    def close(self):
+        try:
+            self.client.disconnect()
+        except pybullet.error:
+            pass
