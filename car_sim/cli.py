@@ -42,6 +42,47 @@ def _cmd_list(args) -> int:
     return 0
 
 
+def _cmd_scenario(args) -> int:
+    from .sim.scenarios import Options, run
+
+    if args.speed_kmh is not None and not (0.0 < args.speed_kmh <= 400.0):
+        raise ConfigError("--speed-kmh", "", args.speed_kmh, "a speed in (0, 400] km/h")
+    if not (1.0 <= args.radius_m <= 200.0):
+        raise ConfigError("--radius-m", "", args.radius_m, "a radius in [1, 200] m")
+    opts = Options(surface=args.surface, speed_kmh=args.speed_kmh, radius_m=args.radius_m,
+                   abs=args.abs, rate_hz=args.rate_hz, gui=args.gui)
+    result = run(args.name, args.vehicle, opts)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        from .sim.report import format_result
+        print(format_result(result))
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    if args.mode != "offline":
+        raise ConfigError("--mode", "", args.mode,
+                          "offline (the ROS graph modes come with the node graph)")
+    if args.cars < 1 or args.cars > 1000:
+        raise ConfigError("--cars", "", args.cars, "an integer in [1, 1000]")
+    if not (0.0 < args.seconds <= 3600.0):
+        raise ConfigError("--seconds", "", args.seconds, "a duration in (0, 3600] s")
+    from .sim.bench import format_bench, offline_bench
+
+    result = offline_bench(args.cars, args.seconds, rate_hz=args.rate_hz, vehicle=args.vehicle)
+    print(json.dumps(result, indent=2) if args.json else format_bench(result))
+    return 0
+
+
+def _cmd_tour(args) -> int:
+    from .sim.tour import format_tour, run_tour
+
+    result = run_tour(args.vehicle, rate_hz=args.rate_hz)
+    print(json.dumps(result, indent=2) if args.json else format_tour(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="car-sim",
@@ -58,6 +99,35 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="list vehicle presets and surfaces")
     p.set_defaults(func=_cmd_list)
+
+    p = sub.add_parser("scenario", help="run one offline scenario (no ROS) and print its figures")
+    p.add_argument("name", help="accel, brake, skidpad, topspeed, coastdown, stepsteer, sag, "
+                   "hill, surfaces, slalom")
+    p.add_argument("--vehicle", default="skyline_2000gtr", help="preset name or YAML path")
+    p.add_argument("--surface", default=None, help="surface to run on (default: proving ground)")
+    p.add_argument("--speed-kmh", type=float, default=None, help="start/target speed [km/h]")
+    p.add_argument("--radius-m", type=float, default=40.0, help="skidpad radius [m]")
+    p.add_argument("--abs", choices=["on", "off"], default=None, help="override the preset's ABS")
+    p.add_argument("--rate-hz", type=float, default=500.0, help="physics rate (default 500)")
+    p.add_argument("--gui", action="store_true", help="watch it in the pybullet window")
+    p.add_argument("--json", action="store_true", help="print one JSON object (SI fields)")
+    p.set_defaults(func=_cmd_scenario)
+
+    p = sub.add_parser("bench", help="measure simulation speed")
+    p.add_argument("--mode", default="offline", help="offline (model + pybullet, no ROS)")
+    p.add_argument("--cars", type=int, default=1)
+    p.add_argument("--seconds", type=float, default=5.0, help="simulated seconds")
+    p.add_argument("--rate-hz", type=float, default=500.0)
+    p.add_argument("--vehicle", default="skyline_2000gtr")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("tour", help="drive a preset through the proving-ground programme "
+                       "offline and print the result table")
+    p.add_argument("--vehicle", default="skyline_2000gtr")
+    p.add_argument("--rate-hz", type=float, default=500.0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_tour)
     return parser
 
 

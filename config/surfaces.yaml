@@ -58,8 +58,8 @@ surfaces:
     rolling_resistance: 0.03   # [ETB] 0.025-0.04
     roughness_m: 0.005         # est.
     sink_depth_m: 0.02         # est.
-    mf_long: {B: 8.0, C: 1.5, D: 1.0, E: 0.5}     # est. peak near 0.3 slip
-    mf_lat: {B: 8.0, C: 1.5, D: 1.0, E: 0.5}      # est.
+    mf_long: {B: 14.0, C: 1.5, D: 1.0, E: 0.5}    # est. packed snow: peak near 0.16 slip, flat after
+    mf_lat: {B: 14.0, C: 1.5, D: 1.0, E: 0.5}     # est.
     color_rgba: [0.93, 0.95, 0.98, 1.0]
   ice:
     friction: 0.1              # [N94] 0.05-0.15

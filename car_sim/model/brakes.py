@@ -60,9 +60,22 @@ def brake_torques(pedal, handbrake, max_torque_nm, brake_weight, handbrake_torqu
     return service + handbrake * handbrake_torque_nm * handbrake_mask
 
 
+HOLD_FRACTION = 0.6  # [1] ABS holds pressure between 0.6 and 1 x the slip threshold
+
+
 def abs_step(factor, slip_ratio, speed_m_s, enabled, threshold, release_rate, apply_rate,
              min_speed_m_s, dt):
-    """ABS pressure factor per wheel in [0, 1] (1 = full pedal pressure)."""
-    locking = enabled & (slip_ratio < -threshold) & (speed_m_s > min_speed_m_s)
-    new = np.where(locking, factor - release_rate * dt, factor + apply_rate * dt)
-    return np.where(enabled, clip(new, 0.0, 1.0), 1.0)
+    """ABS pressure factor per wheel in [0, 1] (1 = full pedal pressure).
+
+    Three phases, like a hydraulic modulator's valves: *release* while the
+    wheel slips past ``-threshold`` (faster the deeper it slips), *hold*
+    while the slip lies between ``-threshold`` and ``-HOLD_FRACTION *
+    threshold`` (near the friction peak), *apply* otherwise.
+    """
+    active = enabled & (speed_m_s > min_speed_m_s)
+    excess = (-slip_ratio - threshold) / threshold
+    release = active & (excess > 0.0)
+    hold = active & ~release & (-slip_ratio > HOLD_FRACTION * threshold)
+    rate = np.where(release, -release_rate * clip(excess, 0.25, 1.0),
+                    np.where(hold, 0.0, apply_rate))
+    return np.where(enabled, clip(factor + rate * dt, 0.0, 1.0), 1.0)

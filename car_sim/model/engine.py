@@ -87,14 +87,17 @@ class TorqueCurves:
         self._flat_rpm = (rpm + self._offset).ravel()
         self._flat_nm = nm.ravel()
         self._n = n
+        self._lo, self._hi = rpm[:, 0].copy(), rpm[:, -1].copy()
+        self._row_offset = self._offset[:, 0].copy()
+        self._row_start = np.arange(len(curves)) * n
+        self._row_last = self._row_start + n - 2   # last segment of each row
 
     def __call__(self, rpm_values):
         """Torque [N*m] of each engine at its rpm (clamped to the curve ends)."""
-        x = clip(rpm_values, self.rpm[:, 0], self.rpm[:, -1])
-        xf = x + self._offset[:, 0]
+        x = clip(rpm_values, self._lo, self._hi)
+        xf = x + self._row_offset
         j = np.searchsorted(self._flat_rpm, xf, side="right") - 1
-        row_start = np.arange(len(x)) * self._n
-        j = clip(j, row_start, row_start + self._n - 2)
+        j = clip(j, self._row_start, self._row_last)
         x0, x1 = self._flat_rpm[j], self._flat_rpm[j + 1]
         y0, y1 = self._flat_nm[j], self._flat_nm[j + 1]
         return y0 + (y1 - y0) * (xf - x0) / (x1 - x0)

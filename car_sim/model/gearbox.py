@@ -72,6 +72,7 @@ class RatioTable:
             self.table[i, 2:2 + len(p.forward_ratios)] = p.forward_ratios
         self.final_drive = np.array([p.final_drive for p in params])
         self._rows = np.arange(len(params))
+        self._total_table = self.table * self.final_drive[:, None]
 
     def gear_ratio(self, gear):
         """Signed gearbox ratio (without final drive) per vehicle."""
@@ -80,7 +81,7 @@ class RatioTable:
 
     def total_ratio(self, gear):
         """Signed total ratio gearbox x final drive (thesis eq. (17))."""
-        return self.gear_ratio(gear) * self.final_drive
+        return self._total_table[self._rows, clip(gear, -1, self.n_forward) + 1]
 
 
 @dataclass
@@ -111,6 +112,9 @@ class GearboxArrays:
     reverse_guard_speed_m_s: np.ndarray
     n_forward: np.ndarray
 
+    def __post_init__(self):
+        self.any_automatic = bool(np.any(self.automatic))
+
     @classmethod
     def of(cls, params: list[GearboxParams]) -> "GearboxArrays":
         a = lambda name: np.array([getattr(p, name) for p in params], dtype=float)  # noqa: E731
@@ -130,6 +134,13 @@ def step_gearbox(state: GearboxState, p: GearboxArrays, ratios: RatioTable,
     automatic); ``speed_m_s`` is the forward speed.  Returns the mask of
     requests refused by the reverse guard.
     """
+    if (not p.any_automatic and not (state.timer_s > 0.0).any()
+            and not shift.any() and (gear_request == GEAR_NONE).all()):
+        # Nothing to decide: no shift under way, no request, no automatic.
+        # The full path below would only advance the time since the last shift.
+        state.since_shift_s = state.since_shift_s + dt
+        return np.zeros(len(state.gear), dtype=bool)
+
     # Finish shifts in progress: the target engages once the neutral time has
     # elapsed (to the nearest tick, so neutral lasts round(shift_time / dt)).
     shifting = state.timer_s > 0.0

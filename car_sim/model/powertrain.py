@@ -95,10 +95,13 @@ class Powertrain:
         self.idle_gain = arr(engines, "idle_gain")
         self.stall_enabled = np.array([e.stall_enabled for e in engines])
         self.stall_rpm = arr(engines, "stall_rpm")
+        self.any_stall = bool(np.any(self.stall_enabled))
+        self.stall_rad_s = self.stall_rpm * RPM_TO_RAD_S
         self.clutch_max = arr(clutches, "max_torque_nm")
         self.clutch_auto = np.array([c.auto for c in clutches])
         self.engage_start = arr(clutches, "engage_start_rpm")
         self.engage_full = arr(clutches, "engage_full_rpm")
+        self.engage_span = self.engage_full - self.engage_start
         self.ratios = RatioTable(gearboxes)
         self.gearbox = GearboxArrays.of(gearboxes)
         self.efficiency = arr(gearboxes, "efficiency")
@@ -138,7 +141,7 @@ class Powertrain:
 
         # Clutch engagement and capacity.
         engage = 1.0 - clip(clutch_pedal, 0.0, 1.0)
-        x = clip((rpm - self.engage_start) / (self.engage_full - self.engage_start), 0.0, 1.0)
+        x = clip((rpm - self.engage_start) / self.engage_span, 0.0, 1.0)
         auto_engage = x * x * (3.0 - 2.0 * x)
         # An automatic clutch stays shut once locked while the input shaft
         # turns above the engagement start (no slip at cruise).
@@ -150,10 +153,12 @@ class Powertrain:
         capacity = engage * self.clutch_max
 
         # Locked: stays locked while the capacity carries the engine torque.
-        locked = s.locked & in_gear & (capacity >= np.abs(t_engine)) & (capacity > 0.0)
+        carries = capacity >= np.abs(t_engine)
+        has_capacity = capacity > 0.0
+        locked = s.locked & in_gear & carries & has_capacity
         # Stall (optional): a locked engine dragged below stall speed dies.
-        if np.any(self.stall_enabled):
-            dies = self.stall_enabled & locked & (np.abs(omega_in) < self.stall_rpm * RPM_TO_RAD_S)
+        if self.any_stall:
+            dies = self.stall_enabled & locked & (np.abs(omega_in) < self.stall_rad_s)
             s.stalled = s.stalled | dies
             locked = locked & ~dies
 
@@ -172,15 +177,15 @@ class Powertrain:
         # band (where the torque needed is below the capacity) -- and the
         # capacity carries the engine torque.
         crossed = slip * s.slip_rad_s < 0.0
-        closes = ~locked & in_gear & (capacity > 0.0) & (
+        closes = ~locked & in_gear & has_capacity & (
             crossed | (np.sign(omega_free - omega_in) != np.sign(slip))
             | (np.abs(slip) < band))
-        newly = closes & (capacity >= np.abs(t_engine))
+        newly = closes & carries
         omega_e = omega_free
         locked = locked | newly
         t_clutch = np.where(newly, t_engine, t_clutch)
         omega_e = np.where(locked, omega_in, omega_e)
-        if np.any(s.stalled):
+        if s.stalled.any():
             omega_e = np.where(s.stalled & ~locked, np.maximum(omega_e, 0.0), omega_e)
         s.omega_e_rad_s = np.maximum(omega_e, 0.0)
         s.locked = locked

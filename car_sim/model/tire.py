@@ -101,6 +101,16 @@ def load_sensitive_mu(mu, fz_n, nominal_load_n, load_sensitivity):
     return mu * clip(factor, 0.5, 1.5)
 
 
+def _normalised_slip(slip_long, slip_lat, peak_x, peak_y):
+    """Slips over their peak slips, their vector length ``rho`` (1 where it
+    vanishes, flagged ``small``) -- the first half of :func:`combined_forces`."""
+    sx = slip_long / peak_x
+    sy = slip_lat / peak_y
+    rho = np.hypot(sx, sy)
+    small = rho < 1e-9
+    return sx, sy, small, np.where(small, 1.0, rho)
+
+
 def combined_forces(slip_long, slip_lat, fz_n, mu_x, mu_y,
                     mfx, mfy, peak_x, peak_y):
     """Combined-slip tire forces (normalised-slip method).
@@ -109,16 +119,20 @@ def combined_forces(slip_long, slip_lat, fz_n, mu_x, mu_y,
     alpha``, positive pushes left).  ``mfx``/``mfy`` are (B, C, D, E) tuples of
     arrays; ``peak_x``/``peak_y`` their peak slips.  Returns ``fx, fy`` [N].
     """
-    sx = slip_long / peak_x
-    sy = slip_lat / peak_y
-    rho = np.hypot(sx, sy)
-    small = rho < 1e-9
-    rho_safe = np.where(small, 1.0, rho)
+    sx, sy, small, rho_safe = _normalised_slip(slip_long, slip_lat, peak_x, peak_y)
     fx_pure = mu_x * fz_n * magic_formula(rho_safe * peak_x, *mfx)
     fy_pure = mu_y * fz_n * magic_formula(rho_safe * peak_y, *mfy)
     fx = np.where(small, 0.0, fx_pure * sx / rho_safe)
     fy = np.where(small, 0.0, fy_pure * sy / rho_safe)
     return fx, fy
+
+
+def combined_fx(slip_long, slip_lat, fz_n, mu_x, mfx, peak_x, peak_y):
+    """``fx`` of :func:`combined_forces` alone (the same operations), for
+    when the lateral force is not needed."""
+    sx, _, small, rho_safe = _normalised_slip(slip_long, slip_lat, peak_x, peak_y)
+    fx_pure = mu_x * fz_n * magic_formula(rho_safe * peak_x, *mfx)
+    return np.where(small, 0.0, fx_pure * sx / rho_safe)
 
 
 def initial_slope(B, C, D):

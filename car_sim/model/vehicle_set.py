@@ -129,6 +129,18 @@ class VehicleSet:
         self.air_density = arr(lambda v: v.aero.air_density_kg_m3)
         self._build_couplings()
 
+        # Per-wheel copies of per-vehicle constants (gathered once, not per tick).
+        wv = L.vehicle
+        self._wheel_abs = {k: getattr(self, "abs_" + k)[wv]
+                           for k in ("enabled", "threshold", "release", "apply", "min_speed")}
+        self._wheel_brake_max_nm = self.brake_max_nm[wv]
+        self._wheel_handbrake_nm = self.handbrake_nm[wv]
+        self._wheel_ackermann = st["ackermann"][wv]
+        self._any_abs = bool(np.any(self.abs_enabled))
+        self._any_tcs = bool(np.any(self.tcs_enabled))
+        self._last_output_torque = np.zeros(self.n)
+        self._surface_cache = None   # (surface ids, SurfaceArrays) of the last tick
+
     # ------------------------------------------------------------------
     def _build_couplings(self):
         """Differential couplings: per-axle (left vs right) and centre (axle vs axle)."""
@@ -165,15 +177,11 @@ class VehicleSet:
         self._axle_coupling, self._axle_caps = make(axle_rows), axle_caps
         self._centre_coupling, self._centre_caps = make(centre_rows), centre_caps
         self._centre_passes = max([len(v.driven_axles) - 1 for v in self.vehicles] + [1])
-
-    def _capacities(self, caps, input_torque):
-        if not caps:
-            return np.zeros(0)
-        code = np.array([dt_model.DIFF_CODE[d.type] for _, _, d in caps])
-        pre = np.array([d.preload_nm for _, _, d in caps])
-        ratio = np.array([d.lock_ratio for _, _, d in caps])
-        t_in = np.array([input_torque(v, a) for v, a, _ in caps])
-        return dt_model.lsd_capacity(code, pre, ratio, t_in)
+        # An axle differential's input is its axle's share of the gearbox
+        # output; a centre differential's is the whole output.
+        self._axle_diffs = _DiffArrays(axle_caps, [self.vehicles[v].axles[a].drive_share
+                                                   for v, a, _ in axle_caps])
+        self._centre_diffs = _DiffArrays(centre_caps, None)
 
     # ------------------------------------------------------------------
     def initial_state(self, gear: int = 0) -> VehicleSetState:
@@ -197,7 +205,7 @@ class VehicleSet:
         L = self.layout
         axle_angle = s.steer_angle_rad[L.vehicle] * L.steering_mult
         wheel_angle = steer_model.ackermann_angles(axle_angle, L.y_m, L.steer_lever_m,
-                                                   st["ackermann"][L.vehicle])
+                                                   self._wheel_ackermann)
         return Controls(clip(inp.throttle, 0.0, 1.0), s.brake_pedal,
                         clip(inp.clutch, 0.0, 1.0), clip(inp.handbrake, 0.0, 1.0),
                         s.steer_angle_rad, wheel_angle, inp.gear_request, inp.shift)
@@ -212,16 +220,17 @@ class VehicleSet:
         """(drive torque, brake torque, reflected inertia) per wheel; updates ABS/TCS."""
         L = self.layout
         drive = dt_model.wheel_torques(out.output_torque_nm, L.vehicle, L.drive_weight)
-        s.abs_factor = brk.abs_step(s.abs_factor, s.wheels.slip_long, wheel_speed_m_s,
-                                    self.abs_enabled[L.vehicle], self.abs_threshold[L.vehicle],
-                                    self.abs_release[L.vehicle], self.abs_apply[L.vehicle],
-                                    self.abs_min_speed[L.vehicle], dt)
+        if self._any_abs:  # without ABS anywhere the factor stays 1 (as abs_step gives)
+            ab = self._wheel_abs
+            s.abs_factor = brk.abs_step(s.abs_factor, s.wheels.slip_long, wheel_speed_m_s,
+                                        ab["enabled"], ab["threshold"], ab["release"],
+                                        ab["apply"], ab["min_speed"], dt)
         brake = brk.brake_torques(c.brake[L.vehicle], c.handbrake[L.vehicle],
-                                  self.brake_max_nm[L.vehicle], L.brake_weight,
-                                  self.handbrake_nm[L.vehicle], L.handbrake, s.abs_factor)
+                                  self._wheel_brake_max_nm, L.brake_weight,
+                                  self._wheel_handbrake_nm, L.handbrake, s.abs_factor)
         reflected = dt_model.reflected_inertia(out.reflected_inertia_kg_m2, L.vehicle,
                                                L.drive_weight)
-        if np.any(self.tcs_enabled):
+        if self._any_tcs:
             driven_slip = np.where(L.drive_weight > 0, s.wheels.slip_long, -np.inf)
             max_slip = np.full(self.n, -np.inf)
             np.maximum.at(max_slip, L.vehicle, driven_slip)
@@ -235,16 +244,46 @@ class VehicleSet:
                     dt) -> TireWheelResult:
         """Tire forces and wheel spin for one tick; updates the driveshaft speed."""
         L = self.layout
-        out_t = getattr(self, "_last_output_torque", np.zeros(self.n))
-        axle_t = lambda v, a: out_t[v] * self.vehicles[v].axles[a].drive_share  # noqa: E731
+        out_t = self._last_output_torque
         couplings = []
         if self._axle_coupling.n_pairs:
-            couplings.append((self._axle_coupling, self._capacities(self._axle_caps, axle_t)))
+            couplings.append((self._axle_coupling, self._axle_diffs.capacity(out_t)))
         if self._centre_coupling.n_pairs:
-            cap = self._capacities(self._centre_caps, lambda v, a: out_t[v])
+            cap = self._centre_diffs.capacity(out_t)
             couplings += [(self._centre_coupling, cap)] * self._centre_passes
         result = step_tire_wheel(s.wheels, vx, vy, fz, drive, brake, self.tire,
-                                 self.surfaces.gather(surface_ids), dt, couplings, reflected)
+                                 self._surface_arrays(surface_ids), dt, couplings, reflected)
         s.driveshaft_omega_rad_s = dt_model.driveshaft_speed(s.wheels.omega_rad_s, L.vehicle,
                                                              L.drive_weight, self.n)
         return result
+
+    def _surface_arrays(self, surface_ids):
+        """``SurfaceTable.gather``, reused while every wheel stays on the same
+        surface (the usual case: gathering and deriving the curve constants
+        every tick would cost more than the comparison)."""
+        cached = self._surface_cache
+        if (cached is not None and len(cached[0]) == len(surface_ids)
+                and (cached[0] == surface_ids).all()):
+            return cached[1]
+        arrays = self.surfaces.gather(surface_ids)
+        self._surface_cache = (np.array(surface_ids, copy=True), arrays)
+        return arrays
+
+
+class _DiffArrays:
+    """The constants of a list of locked / limited-slip differentials
+    ``(vehicle, axle, DifferentialParams)`` as arrays; the input torque of
+    each is its vehicle's gearbox output times ``share`` (1 if None)."""
+
+    def __init__(self, caps, share):
+        self.vehicle = np.array([v for v, _, _ in caps], dtype=np.int64)
+        self.code = np.array([dt_model.DIFF_CODE[d.type] for _, _, d in caps])
+        self.preload_nm = np.array([d.preload_nm for _, _, d in caps], dtype=float)
+        self.lock_ratio = np.array([d.lock_ratio for _, _, d in caps], dtype=float)
+        self.share = None if share is None else np.array(share, dtype=float)
+
+    def capacity(self, output_torque_nm):
+        t_in = output_torque_nm[self.vehicle]
+        if self.share is not None:
+            t_in = t_in * self.share
+        return dt_model.lsd_capacity(self.code, self.preload_nm, self.lock_ratio, t_in)

@@ -75,6 +75,18 @@ class SurfaceArrays:
     aquaplaning_speed_m_s: np.ndarray
     wading_drag_n_s2_m2: np.ndarray
 
+    def __post_init__(self):
+        # Constants of the curves that step_tire_wheel needs every tick.
+        B, C, D, _ = self.mf_long
+        self.initial_slope_long = tire_model.initial_slope(B, C, D)
+        self.slope_step_long = 1e-4 * self.peak_long   # finite-difference step
+        # slip_state_cap = rest + (SLIP_STATE_LIMIT - rest) * t, rest = 1 / (B C)
+        self.cap_rest_long = 1.0 / (B * C)
+        self.cap_span_long = tire_model.SLIP_STATE_LIMIT - self.cap_rest_long
+        B, C, _, _ = self.mf_lat
+        self.cap_rest_lat = 1.0 / (B * C)
+        self.cap_span_lat = tire_model.SLIP_STATE_LIMIT - self.cap_rest_lat
+
 
 @dataclass
 class TireWheelResult:
@@ -105,6 +117,7 @@ class Coupling:
         self._key = key
         self._count = np.bincount(key, minlength=2 * self.n_pairs).astype(float)
         self._n = self._count[key]
+        self._sign = np.where(self.side == 0, -1.0, 1.0)  # side A gives, side B takes
 
 
 def _surface_mu(p: TireWheelArrays, s: SurfaceArrays, fz, speed):
@@ -114,17 +127,17 @@ def _surface_mu(p: TireWheelArrays, s: SurfaceArrays, fz, speed):
     return mu / (1.0 + ratio * ratio)
 
 
-def tire_forces(state: TireWheelState, vx, fz, p: TireWheelArrays, s: SurfaceArrays,
-                mu):
-    """Forces from the slip states plus low-speed damping; returns fx, fy, extras."""
-    v_slip = state.omega_rad_s * p.radius_m - vx
+def low_speed_damping_gain(vx, p: TireWheelArrays, s: SurfaceArrays, mu):
+    """``w tau`` of the low-speed damping term (thesis-free addition, see
+    :mod:`car_sim.model.tire`): the damped slip is ``u + w tau v_slip / sigma``.
+
+    Depends on the contact velocity and friction only, so one value serves
+    every force evaluation of a tick.
+    """
     w = tire_model.low_speed_weight(vx, p.low_speed_m_s)
-    slope_x = tire_model.initial_slope(s.mf_long[0], s.mf_long[1], s.mf_long[2])
-    tau = tire_model.low_speed_damping_time(p.low_speed_damping_ratio, p.sigma_long_m, slope_x, mu)
-    u_eff = state.slip_long + w * tau * v_slip / p.sigma_long_m
-    fx, fy = tire_model.combined_forces(u_eff, state.slip_lat, fz, mu, mu,
-                                        s.mf_long, s.mf_lat, s.peak_long, s.peak_lat)
-    return fx, fy, u_eff, w * tau / p.sigma_long_m, slope_x
+    tau = tire_model.low_speed_damping_time(p.low_speed_damping_ratio, p.sigma_long_m,
+                                            s.initial_slope_long, mu)
+    return w * tau
 
 
 def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_torque_nm,
@@ -139,34 +152,49 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
     ``extra_inertia_kg_m2`` is driveline inertia reflected to each wheel.
     ``state`` is updated in place.  Forces are evaluated at the new state so
     the chassis receives what the wheel integration assumed.
+
+    (This is the per-tick hot path: terms shared by several of the formulas
+    below are computed once, with the same operations in the same order as
+    the formulas they come from.)
     """
     fz = np.maximum(fz, 0.0)
     speed = np.hypot(vx, vy)
+    abs_vx = np.abs(vx)
     mu = _surface_mu(p, s, fz, speed)
     r = p.radius_m
     inertia = p.inertia_kg_m2 + extra_inertia_kg_m2
+    slip_long, slip_lat = state.slip_long, state.slip_lat
+    # Damped slip u_eff = u + d v_slip, v_slip = omega r - vx; d depends on
+    # vx and mu only, so it holds for the whole step.
+    wt = low_speed_damping_gain(vx, p, s, mu)
+    d = wt / p.sigma_long_m
+    v_slip = state.omega_rad_s * r - vx
+    u_eff0 = slip_long + wt * v_slip / p.sigma_long_m
 
-    fx0, _, u_eff0, d, _ = tire_forces(state, vx, fz, p, s, mu)
     # Tangent slope dFx/du_eff by a forward difference, kept within
     # [0, initial slope]: implicit where the curve is stiff (before the
     # peak), explicit where it is flat or falling (sliding), which is not stiff.
-    slope0 = tire_model.initial_slope(s.mf_long[0], s.mf_long[1], s.mf_long[2]) * mu * fz
-    h = 1e-4 * s.peak_long
-    h = np.where(u_eff0 < 0.0, -h, h)
-    fx_h, _ = tire_model.combined_forces(u_eff0 + h, state.slip_lat, fz, mu, mu,
-                                         s.mf_long, s.mf_lat, s.peak_long, s.peak_lat)
+    # Fx at u_eff0 and at u_eff0 + h come from one evaluation on both rows.
+    slope0 = s.initial_slope_long * mu * fz
+    h = np.where(u_eff0 < 0.0, -s.slope_step_long, s.slope_step_long)
+    fx0, fx_h = tire_model.combined_fx(np.stack((u_eff0, u_eff0 + h)), slip_lat, fz, mu,
+                                       s.mf_long, s.peak_long, s.peak_lat)
     k = clip((fx_h - fx0) / h, 0.0, slope0)
 
-    sigma_x = tire_model.relaxation_length(p.sigma_long_m, state.slip_long, s.peak_long)
+    sigma_x = tire_model.relaxation_length(p.sigma_long_m, slip_long, s.peak_long)
     a = dt / sigma_x
-    b = 1.0 + a * np.abs(vx)
-    g = (state.omega_rad_s * r - vx) - np.abs(vx) * state.slip_long
+    b = 1.0 + a * abs_vx
+    g = v_slip - abs_vx * slip_long
     # A state held at its bound cannot move further that way: no slope there.
-    limit = tire_model.slip_state_cap(speed, s.mf_long[0], s.mf_long[1], p.low_speed_m_s)
-    pinned = (np.abs(state.slip_long) >= limit * (1 - 1e-9)) & (g * state.slip_long > 0)
+    # (tire.slip_state_cap, its per-surface constants precomputed.)
+    cap_t = clip(speed / p.low_speed_m_s, 0.0, 1.0)
+    limit = s.cap_rest_long + s.cap_span_long * cap_t
+    pinned = (np.abs(slip_long) >= limit * (1 - 1e-9)) & (g * slip_long > 0)
     a_eff = np.where(pinned, 0.0, a)
-    i_eff = inertia + dt * r * r * k * (a_eff / b + d)
-    d_omega = (dt * (drive_torque_nm - r * fx0) - dt * r * k * a_eff * g / b) / i_eff
+    dt_r = dt * r
+    k_dt_r = dt_r * r * k
+    i_eff = inertia + k_dt_r * (a_eff / b + d)
+    d_omega = (dt * (drive_torque_nm - r * fx0) - dt_r * k * a_eff * g / b) / i_eff
     omega_free = state.omega_rad_s + d_omega
 
     rolling = tire_model.rolling_resistance_force_n(fz, s.rolling_resistance
@@ -178,14 +206,16 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
         omega = couple(omega, i_eff, coupling, capacity_nm, dt)
 
     state.omega_rad_s = omega
-    state.slip_long = clip((state.slip_long + a * (omega * r - vx)) / b, -limit, limit)
-    sigma_y = tire_model.relaxation_length(p.sigma_lat_m, state.slip_lat, s.peak_lat)
-    state.slip_lat = tire_model.relax_lateral(
-        state.slip_lat, vy, vx, sigma_y, dt,
-        tire_model.slip_state_cap(speed, s.mf_lat[0], s.mf_lat[1], p.low_speed_m_s))
+    v_slip = omega * r - vx
+    state.slip_long = clip((slip_long + a * v_slip) / b, -limit, limit)
+    sigma_y = tire_model.relaxation_length(p.sigma_lat_m, slip_lat, s.peak_lat)
+    state.slip_lat = tire_model.relax_lateral(slip_lat, vy, vx, sigma_y, dt,
+                                              s.cap_rest_lat + s.cap_span_lat * cap_t)
 
-    fx, fy, _, _, _ = tire_forces(state, vx, fz, p, s, mu)
-    drag = -s.wading_drag_n_s2_m2 * vx * np.abs(vx) * (fz > 0)
+    u_eff = state.slip_long + wt * v_slip / p.sigma_long_m
+    fx, fy = tire_model.combined_forces(u_eff, state.slip_lat, fz, mu, mu, s.mf_long, s.mf_lat,
+                                        s.peak_long, s.peak_lat)
+    drag = -s.wading_drag_n_s2_m2 * vx * abs_vx * (fz > 0)
     return TireWheelResult(fx + drag, fy, drag, rolling, mu, mu)
 
 
@@ -208,7 +238,6 @@ def couple(omega, inertia, coupling: Coupling, capacity_nm, dt):
     mean_a, mean_b = sums[0::2], sums[1::2]
     torque = (mean_a - mean_b) / (dt * (comp[0::2] + comp[1::2]))
     torque = clip(torque, -capacity_nm, capacity_nm)
-    sign = np.where(coupling.side == 0, -1.0, 1.0)
     out = omega.copy()
-    out[w] += sign * torque[coupling.pair] * dt / (n * inertia[w])
+    out[w] += coupling._sign * torque[coupling.pair] * dt / (n * inertia[w])
     return out

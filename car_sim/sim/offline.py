@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import config_dir, load_surfaces, load_vehicle, load_yaml
+from ..model.fastmath import cross, row_norm
 from ..model.schema import ConfigError, build
 from ..model.surface import SurfaceTable
 from ..model.vehicle import VehicleParams
@@ -127,12 +128,12 @@ class OfflineSim:
     def _aero(self, cs):
         vs = self.vs
         v = cs.velocity
-        speed = np.linalg.norm(v, axis=1)
+        speed = row_norm(v)
         q = 0.5 * vs.air_density * speed * speed
         drag = -(0.5 * vs.air_density * vs.drag_area_m2 * speed)[:, None] * v
         down = -(q * vs.downforce_area_m2)[:, None] * cs.rotation[:, :, 2]
         arm = cs.rotation[:, :, 0] * self._aero_x[:, None]
-        return drag + down, np.cross(arm, down)
+        return drag + down, cross(arm, down)
 
     def set_speed(self, i: int, speed_m_s: float):
         """Give vehicle ``i`` a forward speed with wheels rolling (no slip)."""

@@ -33,6 +33,7 @@ class Options:
     abs: str | None = None        # "on" / "off" / None = preset
     rate_hz: float = 500.0
     gui: bool = False
+    steer: float | None = None    # step-steer input [-1, 1]; default 0.05
 
 
 def _with_abs(v: VehicleParams, abs_opt):
@@ -59,11 +60,12 @@ class Driver:
     """Inputs for one car with the habits of a test driver: upshifts near the
     rev limit once the clutch has locked, downshifts when revs fall low."""
 
-    def __init__(self, sim: OfflineSim, auto_downshift=True):
+    def __init__(self, sim: OfflineSim, auto_downshift=True, auto_upshift=True):
         self.sim = sim
         self.v = sim.vehicles[0]
         self.inp = DriverInputs.neutral(1)
         self.auto_downshift = auto_downshift
+        self.auto_upshift = auto_upshift
         self.shift_log = []
 
     def gear_logic(self):
@@ -82,7 +84,8 @@ class Driver:
             self.inp.gear_request[:] = 1
             return
         rpm = float(pt.rpm[0])
-        if pt.locked[0] and gear < len(gb.forward_ratios) and rpm > self.v.engine.rev_limit_rpm - 150:
+        if self.auto_upshift and pt.locked[0] and gear < len(gb.forward_ratios) and \
+                rpm > self.v.engine.rev_limit_rpm - 150:
             self.inp.shift[:] = 1
             self.shift_log.append(self.sim.t)
         elif self.auto_downshift and gear > 1 and pt.locked[0] and \
@@ -161,18 +164,26 @@ def brake(v, opts: Options):
 
 
 def skidpad(v, opts: Options):
-    """Steady circle of radius R, speed raised slowly until the car cannot
-    hold the line; the best 2 s mean of v * yaw_rate while on the line."""
+    """Steady circle of radius R: the speed is raised slowly (quasi-steady)
+    until the car cannot hold the line.  Result: the best 2 s mean of the
+    centripetal acceleration ``v^2 / r`` while the car stays within 5 % of R
+    of the line and its body slip angle stays below 0.2 rad (no spinning)."""
     R = opts.radius_m
     world = None if opts.surface in (None, "dry_asphalt") else flat_world(opts.surface)
     base = (600.0, -250.0) if world is None else (0.0, 0.0)
     sim = _sim(v, opts, spawn=(base[0], base[1] - R, 0.0), world=world)
     sim.settle()
-    d = Driver(sim)
+    # One gear for the whole run (a shift mid-corner is a different test):
+    # the lowest that reaches the friction-limited speed sqrt(mu g R) with
+    # room to spare.
+    d = Driver(sim, auto_downshift=False, auto_upshift=False)
     center = np.array(base)
-    target = 5.0
-    samples, best = [], 0.0
-    lateral, errors = [], []
+    target = 5.0  # [m/s] rolling start, then +0.15 m/s per second
+    sim.set_speed(0, target)
+    mu = load_surfaces()[opts.surface or "dry_asphalt"].friction * v.axles[0].tire.grip_scale
+    d.inp.gear_request[:] = _gear_for(v, 1.15 * math.sqrt(mu * G * R))
+    sim.step(d.inp)
+    lateral, ok = [], []
     L = v.wheelbase_m
     while sim.t < 240.0:
         pos = sim.base_link_position()[0, :2]
@@ -184,30 +195,28 @@ def skidpad(v, opts: Options):
         ang = math.atan2(rel[1], rel[0]) + max(6.0, 0.8 * target) / R
         goal = center + R * np.array([math.cos(ang), math.sin(ang)])
         to = goal - pos
-        alpha = math.atan2(to[1], to[0]) - yaw
-        alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
-        ld = float(np.hypot(*to))
-        delta = math.atan2(2 * L * math.sin(alpha), ld)
+        alpha = (math.atan2(to[1], to[0]) - yaw + math.pi) % (2 * math.pi) - math.pi
+        delta = math.atan2(2 * L * math.sin(alpha), float(np.hypot(*to)))
         limit = float(np.interp(abs(sim.forward_speed()[0]),
                                 [v.steering.low_speed_m_s, v.steering.high_speed_m_s],
                                 [v.steering.max_angle_low_speed_rad,
                                  v.steering.max_angle_high_speed_rad]))
-        steer = max(-1.0, min(1.0, delta / limit))
         thr, brk = d.speed_control(target)
-        d.step(throttle=thr, brake=brk, steer=steer)
-        speed = float(sim.forward_speed()[0])
-        yaw_rate = float(sim.cs.angular_velocity[0, 2])
-        lateral.append(speed * yaw_rate)
-        errors.append(abs(err))
+        d.step(throttle=thr, brake=brk, steer=max(-1.0, min(1.0, delta / limit)))
+        vel = sim.cs.velocity[0, :2]
+        speed = float(np.hypot(*vel))
+        beta = (math.atan2(vel[1], vel[0]) - float(sim.yaw()[0]) + math.pi) % (2 * math.pi) - math.pi
+        lateral.append(speed * speed / max(r, 1e-6))
+        ok.append(abs(err) < 0.05 * R + 0.5 and abs(beta) < 0.2)
         if abs(err) > 0.1 * R + 2.0 and sim.t > 10.0:
             break
-        target += 0.08 * sim.dt  # +0.08 m/s per second: quasi-steady
+        target += 0.15 * sim.dt  # +0.15 m/s per second: quasi-steady
     n = int(round(2.0 / sim.dt))
-    lat = np.array(lateral)
-    err = np.array(errors)
+    lat, ok = np.array(lateral), np.array(ok)
     sim.close()
-    for k in range(0, len(lat) - n, n // 4):
-        if err[k:k + n].max() < 0.05 * R + 0.5:
+    best = 0.0
+    for k in range(0, len(lat) - n, max(1, n // 4)):
+        if ok[k:k + n].all():
             best = max(best, float(lat[k:k + n].mean()))
     return {"max_lateral_accel_m_s2": best, "max_lateral_accel_g": best / G, "radius_m": R}
 
@@ -251,6 +260,9 @@ def coastdown(v, opts: Options):
 
 
 def stepsteer(v, opts: Options):
+    """Cruise at 80 km/h (default), then a steering step (0.05 of full lock,
+    ramped at the steering rate limit); yaw-rate response time to 90 % of
+    the steady value, and overshoot of the peak over the steady value."""
     speed = (opts.speed_kmh or 80.0) * KMH
     world = None if opts.surface in (None, "dry_asphalt") else flat_world(opts.surface)
     sim = _sim(v, opts, spawn=(600.0, 0.0, 0.0) if world is None else None, world=world)
@@ -264,7 +276,7 @@ def stepsteer(v, opts: Options):
     while sim.t < t_end:
         thr, brk = d.speed_control(speed)
         d.step(throttle=thr, brake=brk)
-    steer = 0.1
+    steer = 0.05 if opts.steer is None else opts.steer
     t0 = sim.t
     ts, rates = [], []
     while sim.t - t0 < 6.0:
@@ -279,6 +291,16 @@ def stepsteer(v, opts: Options):
     return {"yaw_rate_response_time_s": t90,
             "yaw_rate_overshoot": float(rates.max() / steady - 1.0) if steady > 0 else None,
             "steady_yaw_rate_rad_s": steady, "steer_input": steer, "speed_m_s": speed}
+
+
+def _gear_for(v, speed):
+    """Lowest forward gear whose rev-limit speed exceeds ``speed``."""
+    r = sum(a.drive_share * a.tire.radius_m for a in v.axles)
+    w_limit = v.engine.rev_limit_rpm * 2 * math.pi / 60
+    for g, ratio in enumerate(v.gearbox.forward_ratios, start=1):
+        if w_limit * r / (ratio * v.gearbox.final_drive) > speed:
+            return g
+    return len(v.gearbox.forward_ratios)
 
 
 def _cruise_gear(v, speed):
@@ -380,9 +402,56 @@ def surfaces(v, opts: Options):
     return out
 
 
+def slalom(v, opts: Options):
+    """Slalom at a steady speed (default 60 km/h) through 10 gates 18 m apart,
+    following y = 2 m sin(pi x / 18 m) with pure pursuit."""
+    speed = (opts.speed_kmh or 60.0) * KMH
+    world = None if opts.surface in (None, "dry_asphalt") else flat_world(opts.surface)
+    x_start = 0.0 if world is None else 0.0
+    sim = _sim(v, opts, spawn=(x_start - 60.0, -300.0, 0.0) if world is None else None,
+               world=world)
+    sim.settle()
+    d = Driver(sim)
+    sim.set_speed(0, speed)
+    d.inp.gear_request[:] = _cruise_gear(v, speed)
+    sim.step(d.inp)
+    y0 = float(sim.base_link_position()[0, 1])
+    x0 = float(sim.base_link_position()[0, 0]) + 60.0
+    amp, pitch, gates = 2.0, 18.0, 10
+    L = v.wheelbase_m
+    lat, err = [], []
+    t_in = None
+    while sim.t < 60.0:
+        pos = sim.base_link_position()[0, :2]
+        x, y = float(pos[0]), float(pos[1])
+        look = max(6.0, 0.5 * speed)
+        xg = x + look
+        yg = y0 + (amp * math.sin(math.pi * (xg - x0) / pitch) if xg > x0 else 0.0)
+        yaw = float(sim.yaw()[0])
+        alpha = math.atan2(yg - y, xg - x) - yaw
+        delta = math.atan2(2 * L * math.sin(alpha), math.hypot(xg - x, yg - y))
+        limit = float(np.interp(abs(speed), [v.steering.low_speed_m_s, v.steering.high_speed_m_s],
+                                [v.steering.max_angle_low_speed_rad,
+                                 v.steering.max_angle_high_speed_rad]))
+        thr, brk = d.speed_control(speed)
+        d.step(throttle=thr, brake=brk, steer=max(-1.0, min(1.0, delta / limit)))
+        if x > x0:
+            t_in = sim.t if t_in is None else t_in
+            ref = y0 + amp * math.sin(math.pi * (x - x0) / pitch)
+            err.append(abs(y - ref))
+            lat.append(float(sim.forward_speed()[0]) * float(sim.cs.angular_velocity[0, 2]))
+        if x > x0 + gates * pitch:
+            break
+    t_out = sim.t
+    sim.close()
+    return {"speed_m_s": speed, "time_through_s": t_out - (t_in or t_out),
+            "max_lateral_accel_m_s2": float(np.max(np.abs(lat))) if lat else 0.0,
+            "max_path_error_m": float(np.max(err)) if err else None, "gates": gates}
+
+
 SCENARIOS = {"accel": accel, "brake": brake, "skidpad": skidpad, "topspeed": topspeed,
              "coastdown": coastdown, "stepsteer": stepsteer, "sag": sag, "hill": hill,
-             "surfaces": surfaces}
+             "surfaces": surfaces, "slalom": slalom}
 
 
 def run(name: str, vehicle: str, opts: Options) -> dict:

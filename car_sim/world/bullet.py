@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import chain
+from operator import itemgetter
 
 import os
 import sys
@@ -48,6 +50,7 @@ with _QuietStdout():
     import pybullet
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
+from ..model.fastmath import cross, row_norm
 from ..model.schema import ConfigError
 from ..model.surface import SurfaceTable
 from ..model.suspension import suspension_force
@@ -82,6 +85,20 @@ def quat_to_matrix(q):
     m[:, 2, 1] = 2 * (yz + wx)
     m[:, 2, 2] = 1 - 2 * (xx + yy)
     return m
+
+
+# Fields of a rayTestBatch result: (body, link, hit fraction, point, normal).
+_BODY = itemgetter(0)
+_FRACTION = itemgetter(2)
+_POINT = itemgetter(3)
+_NORMAL = itemgetter(4)
+_flatten = chain.from_iterable
+
+
+def _floats(items, n, k):
+    """(n, k) float array from ``n`` sequences of ``k`` numbers each (flattened
+    into one ``np.fromiter``: much cheaper than ``np.array`` on tuples)."""
+    return np.fromiter(chain.from_iterable(items), float, n * k).reshape(n, k)
 
 
 @dataclass
@@ -268,57 +285,73 @@ class BulletWorld:
         self.body_surface = np.full(max(self._surface_of_body) + 1 + len(self.bodies), -1)
         for body, sid in self._surface_of_body.items():
             self.body_surface[body] = sid
+        # Surface id by hit body id, with the "no hit" id -1 landing on a
+        # trailing 0 (misses read surface 0, as before).
+        self._surface_by_hit = np.append(self.body_surface, 0)
         self.mass = np.array([v.chassis.mass_kg for v in self.vehicles])
         sink = self.surfaces.sink_depth_m
         self._max_sink = float(sink.max()) if len(sink) else 0.0
+        self._ray_reach = self.ray_length + self._max_sink   # cast length per wheel
+        counts = np.bincount(self.wheel_vehicle)
+        self._wheels_each = int(counts[0]) if np.all(counts == counts[0]) else 0
 
     def _ground_z(self, x, y):
         hit = self.client.rayTest([x, y, 200.0], [x, y, -10.0])[0]
         return hit[3][2] if hit[0] >= 0 else 0.0
 
     def chassis_state(self) -> ChassisState:
+        """Pose and velocities of every chassis (one pair of pybullet reads each).
+
+        The four arrays are column views of one (V, 13) array.
+        """
         cid = self.cid
-        n = len(self.bodies)
-        pos = np.empty((n, 3))
-        quat = np.empty((n, 4))
-        vel = np.empty((n, 3))
-        ang = np.empty((n, 3))
         get_pose, get_vel = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
-        for i, body in enumerate(self.bodies):
-            p, q = get_pose(body, physicsClientId=cid)
-            v, w = get_vel(body, physicsClientId=cid)
-            pos[i], quat[i], vel[i], ang[i] = p, q, v, w
+        # Per body: ((x, y, z), (qx, qy, qz, qw)) + ((vx, vy, vz), (wx, wy, wz)).
+        rows = [get_pose(body, physicsClientId=cid) + get_vel(body, physicsClientId=cid)
+                for body in self.bodies]
+        a = _floats(map(_flatten, rows), len(rows), 13)
+        pos, quat, vel, ang = a[:, 0:3], a[:, 3:7], a[:, 7:10], a[:, 10:13]
         return ChassisState(pos, quat, quat_to_matrix(quat), vel, ang)
+
+    def ray_endpoints(self, cs: ChassisState):
+        """Each wheel's ray: from its top mount down the body's -z axis (W, 3) each."""
+        R = cs.rotation[self.wheel_vehicle]
+        mount = cs.position[self.wheel_vehicle] + np.einsum("wij,wj->wi", R, self.mount_local)
+        return mount, mount - R[:, :, 2] * self._ray_reach[:, None]
 
     def cast_rays(self, cs: ChassisState, wheel_angle_rad) -> WheelContact:
         """One ``rayTestBatch`` for all wheels; suspension forces; contact frames."""
-        R = cs.rotation[self.wheel_vehicle]                  # (W, 3, 3)
-        mount = cs.position[self.wheel_vehicle] + np.einsum("wij,wj->wi", R, self.mount_local)
+        wv = self.wheel_vehicle   # (take: the same gather as fancy indexing, cheaper)
+        R = cs.rotation.take(wv, axis=0)                     # (W, 3, 3)
+        position, velocity, omega = (a.take(wv, axis=0)
+                                     for a in (cs.position, cs.velocity, cs.angular_velocity))
+        mount = position + np.einsum("wij,wj->wi", R, self.mount_local)
         up = R[:, :, 2]
-        to = mount - up * (self.ray_length + self._max_sink)[:, None]
+        reach = self._ray_reach
+        to = mount - up * reach[:, None]
         results = pybullet.rayTestBatch(mount.tolist(), to.tolist(),
                                         collisionFilterMask=GROUP_GROUND,
                                         physicsClientId=self.cid)
         n = len(results)
-        body = np.fromiter((r[0] for r in results), dtype=np.int64, count=n)
-        frac = np.fromiter((r[2] for r in results), dtype=float, count=n)
-        point = np.array([r[3] for r in results], dtype=float)
-        normal = np.array([r[4] for r in results], dtype=float)
+        body = np.fromiter(map(_BODY, results), np.int64, n)
+        fraction = np.fromiter(map(_FRACTION, results), float, n)
+        normal = _floats(map(_NORMAL, results), n, 3)
         hit = body >= 0
-        sid = np.where(hit, self.body_surface[np.maximum(body, 0)], 0)
+        sid = self._surface_by_hit[body]
         s = self.surfaces
-        dist = frac * (self.ray_length + self._max_sink)
-        rough = s.roughness_m[sid] * roughness.noise(point[:, 0], point[:, 1],
-                                                     self.params.roughness_seed)
-        dist = dist + s.sink_depth_m[sid] + rough
+        dist = fraction * reach
+        dist = dist + s.sink_depth_m[sid]
+        rough_m = s.roughness_m[sid]
+        if rough_m.any():  # else the perturbation is exactly zero: skip the noise
+            point = _floats(map(_POINT, results), n, 3)
+            dist = dist + rough_m * roughness.noise(point[:, 0], point[:, 1],
+                                                    self.params.roughness_seed)
         length = dist - self.radius
         sp = self.susp
         contact = hit & (length <= sp["lmax"])
         length = np.where(contact, length, sp["lmax"])
         # Analytic compression rate: mount velocity along the ray (ground static).
-        r_mount = mount - cs.position[self.wheel_vehicle]
-        v_mount = cs.velocity[self.wheel_vehicle] + np.cross(cs.angular_velocity[self.wheel_vehicle],
-                                                             r_mount)
+        v_mount = velocity + cross(omega, mount - position)
         rate = -np.einsum("ij,ij->i", v_mount, up)
         fz = suspension_force(length, rate, contact, sp["rest"], sp["k"], sp["c"], sp["fmin"],
                               sp["fmax"], sp["lmin"], sp["bsr"], sp["bsk"])
@@ -328,11 +361,9 @@ class BulletWorld:
         ca, sa = np.cos(wheel_angle_rad), np.sin(wheel_angle_rad)
         heading = R[:, :, 0] * ca[:, None] + R[:, :, 1] * sa[:, None]
         fwd = heading - np.einsum("ij,ij->i", heading, normal)[:, None] * normal
-        fwd /= np.linalg.norm(fwd, axis=1, keepdims=True)
-        left = np.cross(normal, fwd)
-        r_contact = point - cs.position[self.wheel_vehicle]
-        v_contact = cs.velocity[self.wheel_vehicle] + np.cross(
-            cs.angular_velocity[self.wheel_vehicle], r_contact)
+        fwd /= row_norm(fwd)[:, None]
+        left = cross(normal, fwd)
+        v_contact = velocity + cross(omega, point - position)
         vx = np.einsum("ij,ij->i", v_contact, fwd)
         vy = np.einsum("ij,ij->i", v_contact, left)
         return WheelContact(contact, length, rate, fz, sid, point, normal, fwd, left, vx, vy,
@@ -351,13 +382,9 @@ class BulletWorld:
         along its normal.
         """
         f = (wc.normal * wc.fz_n[:, None] + wc.forward * fx[:, None] + wc.left * fy[:, None])
-        r = wc.point - cs.position[self.wheel_vehicle]
-        tau = np.cross(r, f)
-        n = len(self.bodies)
-        force = np.zeros((n, 3))
-        torque = np.zeros((n, 3))
-        np.add.at(force, self.wheel_vehicle, f)
-        np.add.at(torque, self.wheel_vehicle, tau)
+        tau = cross(wc.point - cs.position.take(self.wheel_vehicle, axis=0), f)
+        force = self._per_vehicle_sum(f)
+        torque = self._per_vehicle_sum(tau)
         if extra_force is not None:
             force += extra_force
         if extra_torque is not None:
@@ -365,12 +392,23 @@ class BulletWorld:
         cid = self.cid
         apply_f, apply_t = pybullet.applyExternalForce, pybullet.applyExternalTorque
         frame = pybullet.WORLD_FRAME
-        fl, tl, pl = force.tolist(), torque.tolist(), cs.position.tolist()
-        for i, body in enumerate(self.bodies):
-            apply_f(body, -1, fl[i], pl[i], frame, physicsClientId=cid)
-            apply_t(body, -1, tl[i], frame, physicsClientId=cid)
+        for body, fi, ti, pi in zip(self.bodies, force.tolist(), torque.tolist(),
+                                    cs.position.tolist()):
+            apply_f(body, -1, fi, pi, frame, physicsClientId=cid)
+            apply_t(body, -1, ti, frame, physicsClientId=cid)
         pybullet.stepSimulation(physicsClientId=cid)
         return force, torque
+
+    def _per_vehicle_sum(self, rows):
+        """(V, 3) sums of each vehicle's wheel rows, added in wheel order (the
+        bits ``np.add.at`` gives, at a fraction of its cost)."""
+        n = len(self.bodies)
+        if self._wheels_each:  # all alike: a reduction over a middle axis adds in order
+            return rows.reshape(n, self._wheels_each, 3).sum(axis=1)
+        out = np.empty((n, 3))
+        for k in range(3):
+            out[:, k] = np.bincount(self.wheel_vehicle, weights=rows[:, k], minlength=n)
+        return out
 
     def reset_vehicle(self, i, x, y, yaw, speed_m_s=0.0):
         """Place vehicle ``i``'s base_link at (x, y, yaw) at unloaded ride height."""
@@ -386,3 +424,72 @@ class BulletWorld:
             self.client.disconnect()
         except pybullet.error:
             pass
+
+
+
+def bare_loop(world: BulletWorld, ticks: int, phase_s: dict | None = None) -> float:
+    """The pybullet calls of ``ticks`` offline ticks without the model: the
+    floor a benchmark compares the full tick against.  Returns wall seconds.
+
+    Per tick, as :class:`car_sim.sim.offline.OfflineSim` does: a pose and a
+    velocity read per chassis, one ``rayTestBatch`` with one ray per wheel
+    (from the mounts at the starting pose, so they hit the ground), one force
+    and one torque per chassis, and a step.  The force holds each chassis up
+    against gravity, so the cars float where they were placed instead of
+    dropping onto the ground (no contacts to solve, as with cars riding on
+    their rays).
+
+    With ``phase_s`` (a dict) the phases are timed separately and their
+    seconds added to it under ``state``, ``rays``, ``apply`` and ``step``;
+    that costs a few timer calls per tick, so time the totals without it.
+    """
+    from time import perf_counter
+
+    cid = world.cid
+    cs = world.chassis_state()
+    ray_from, ray_to = (a.tolist() for a in world.ray_endpoints(cs))
+    g = -world.client.getPhysicsEngineParameters()["gravityAccelerationZ"]
+    bodies = list(world.bodies)
+    # (body, force holding it up, point of application = its centre of mass)
+    held = list(zip(bodies, ([0.0, 0.0, m * g] for m in world.mass.tolist()),
+                    cs.position.tolist()))
+    zero = [0.0, 0.0, 0.0]
+    get_pose, get_vel = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
+    ray_batch, step = pybullet.rayTestBatch, pybullet.stepSimulation
+    apply_f, apply_t = pybullet.applyExternalForce, pybullet.applyExternalTorque
+    frame = pybullet.WORLD_FRAME
+
+    t_start = perf_counter()
+    if phase_s is None:
+        for _ in range(ticks):
+            for body in bodies:
+                get_pose(body, physicsClientId=cid)
+                get_vel(body, physicsClientId=cid)
+            ray_batch(ray_from, ray_to, collisionFilterMask=GROUP_GROUND, physicsClientId=cid)
+            for body, f, p in held:
+                apply_f(body, -1, f, p, frame, physicsClientId=cid)
+                apply_t(body, -1, zero, frame, physicsClientId=cid)
+            step(physicsClientId=cid)
+        return perf_counter() - t_start
+
+    for name in ("state", "rays", "apply", "step"):
+        phase_s.setdefault(name, 0.0)
+    for _ in range(ticks):
+        t0 = perf_counter()
+        for body in bodies:
+            get_pose(body, physicsClientId=cid)
+            get_vel(body, physicsClientId=cid)
+        t1 = perf_counter()
+        ray_batch(ray_from, ray_to, collisionFilterMask=GROUP_GROUND, physicsClientId=cid)
+        t2 = perf_counter()
+        for body, f, p in held:
+            apply_f(body, -1, f, p, frame, physicsClientId=cid)
+            apply_t(body, -1, zero, frame, physicsClientId=cid)
+        t3 = perf_counter()
+        step(physicsClientId=cid)
+        t4 = perf_counter()
+        phase_s["state"] += t1 - t0
+        phase_s["rays"] += t2 - t1
+        phase_s["apply"] += t3 - t2
+        phase_s["step"] += t4 - t3
+    return perf_counter() - t_start

@@ -35,6 +35,7 @@ axles:
       width_m: 0.205         # [BR]
       wheel_mass_kg: 17.0    # est. 17 in alloy + tyre
       nominal_load_n: 2600.0 # est. ~static corner load
+      grip_scale: 1.1        # est. summer performance tyre: mu ~1.1 on dry, above the generic 0.9-1.0 of surfaces.yaml (Edmunds braking, 1.1 g, implies it)
   - name: rear
     x_m: 0.0
     track_m: 1.505           # [BR] 1505 mm
@@ -53,6 +54,7 @@ axles:
       width_m: 0.205
       wheel_mass_kg: 17.0
       nominal_load_n: 2600.0
+      grip_scale: 1.1        # est., as the front
 engine:
   # SkyActiv-G 2.0: 118 kW @ 6000 rpm, 200 N*m @ 4600 rpm, redline 6900 [BR];
   # 188 N*m at 6000 gives the 118 kW; the rest of the shape is est.

@@ -1,0 +1,200 @@
+"""Offline benchmark: the full tick (model + world) of N cars against a bare
+loop of the same pybullet calls.
+
+:func:`offline_bench` spreads N cars over open dry asphalt of the proving
+ground, lets them settle, then drives them for ``seconds`` of simulated time
+(gear 1 requested at the start, a launch on the automatic clutch at half
+throttle, 2nd gear at speed, a gentle weave) and times it.  In the same
+process a second world with the same cars runs the bare loop of
+:func:`car_sim.world.bullet.bare_loop` -- the same reads, one
+``rayTestBatch`` with as many rays, the same force and torque calls and
+steps, no model -- for as many ticks.  The ratio of the two is what the
+model and the array glue around pybullet cost.
+
+Construction and settling are not timed.  A short extra pass of each loop
+with per-phase timers gives the profile (time shares), so the timers do not
+disturb the headline figures.
+"""
+
+from __future__ import annotations
+
+import math
+import resource
+from time import perf_counter
+
+import numpy as np
+
+from ..model.gearbox import GEAR_NONE
+from ..model.vehicle_set import DriverInputs
+from .offline import OfflineSim
+
+WORLD = "proving_ground"
+# Open dry asphalt of the proving ground, clear of the lanes (y >= 94 m), the
+# slopes, bumps, ramp and rough patch (y >= -180 m) and the obstacles: the
+# cars start in a grid here and drive towards +x.
+AREA_X_M = (0.0, 2000.0)
+AREA_Y_M = (-470.0, -210.0)
+MIN_ROW_SPACING_M = 10.0
+SETTLE_S = 0.5
+PROFILE_S = 0.5           # simulated time of each profiling pass (at most ``seconds``)
+THROTTLE = 0.5
+UPSHIFT_RPM = 5500.0      # 1st -> 2nd
+STEER_AMPLITUDE = 0.1     # of full lock
+STEER_RATE_RAD_S = 0.6
+
+
+def spawn_grid(n: int) -> list[tuple[float, float, float]]:
+    """``n`` start poses (x, y, yaw = 0) in rows at least 10 m apart across
+    the open area and, when the rows are full, columns along it."""
+    max_rows = int((AREA_Y_M[1] - AREA_Y_M[0]) // MIN_ROW_SPACING_M) + 1
+    cols = math.ceil(n / max_rows)
+    rows = math.ceil(n / cols)
+    ys = np.linspace(*AREA_Y_M, rows) if rows > 1 else [0.5 * sum(AREA_Y_M)]
+    col_spacing = (AREA_X_M[1] - AREA_X_M[0]) / cols
+    poses = [(AREA_X_M[0] + c * col_spacing, float(y), 0.0) for c in range(cols) for y in ys]
+    return poses[:n]
+
+
+class BenchDriver:
+    """The same programme for every car, each with its own steering phase:
+    gear 1 requested on the first tick, half throttle (the automatic clutch
+    launches), an upshift to 2nd above ``UPSHIFT_RPM``, a slow weave."""
+
+    def __init__(self, n: int, dt: float):
+        self.inputs = DriverInputs.neutral(n)
+        self.inputs.throttle[:] = THROTTLE
+        self.dt = dt
+        self.phase = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+        self.tick = 0
+
+    def __call__(self, sim: OfflineSim) -> DriverInputs:
+        inp, pt = self.inputs, sim.state.powertrain
+        inp.gear_request[:] = 1 if self.tick == 0 else GEAR_NONE
+        inp.shift[:] = (pt.gearbox.target == 1) & (pt.omega_e_rad_s > UPSHIFT_RPM * np.pi / 30)
+        inp.steer[:] = STEER_AMPLITUDE * np.sin(STEER_RATE_RAD_S * self.tick * self.dt
+                                                + self.phase)
+        self.tick += 1
+        return inp
+
+
+class _PhaseTimer:
+    """Stands in for ``target``, adding the wall time of each named method
+    call to ``seconds[phase]``; every other attribute is the target's."""
+
+    def __init__(self, target, phases: dict[str, str], seconds: dict[str, float]):
+        self._target = target
+        for method, phase in phases.items():
+            seconds.setdefault(phase, 0.0)
+            setattr(self, method, self._timed(getattr(target, method), phase, seconds))
+
+    @staticmethod
+    def _timed(fn, phase, seconds):
+        def call(*args, **kwargs):
+            t = perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                seconds[phase] += perf_counter() - t
+        return call
+
+    def __getattr__(self, name):
+        return getattr(self._target, name)
+
+
+MODEL_PHASES = {"step_controls": "model", "step_powertrain": "model",
+                "wheel_torques": "model", "step_wheels": "model"}
+WORLD_PHASES = {"cast_rays": "rays", "apply_and_step": "apply_step",
+                "chassis_state": "chassis_state"}
+
+
+def _drive(sim: OfflineSim, driver: BenchDriver, ticks: int) -> float:
+    t0 = perf_counter()
+    for _ in range(ticks):
+        sim.step(driver(sim))
+    return perf_counter() - t0
+
+
+def _profile_model(sim: OfflineSim, driver: BenchDriver, ticks: int) -> dict:
+    """Shares of the tick: model, rays (+ suspension and contact frames),
+    apply_step (force sums, pybullet calls, step), chassis_state, and the rest
+    (driver, speeds, aero, telemetry)."""
+    seconds: dict[str, float] = {}
+    vs, world = sim.vs, sim.world
+    sim.vs = _PhaseTimer(vs, MODEL_PHASES, seconds)
+    sim.world = _PhaseTimer(world, WORLD_PHASES, seconds)
+    try:
+        total = _drive(sim, driver, ticks)
+    finally:
+        sim.vs, sim.world = vs, world
+    shares = {k: v / total for k, v in seconds.items()}
+    shares["other"] = max(0.0, 1.0 - sum(shares.values()))
+    return shares
+
+
+def offline_bench(n_cars: int, seconds: float, rate_hz: float = 500.0,
+                  vehicle: str = "skyline_2000gtr", profile: bool = True) -> dict:
+    """Run ``n_cars`` copies of ``vehicle`` for ``seconds`` of simulated time
+    at ``rate_hz``, and the bare pybullet loop for as many ticks; return the
+    figures (JSON-ready)."""
+    from ..world.bullet import BulletWorld, bare_loop  # pybullet only here
+
+    ticks = max(1, int(round(seconds * rate_hz)))
+    poses = spawn_grid(n_cars)
+    sim = OfflineSim([vehicle] * n_cars, WORLD, spawns=poses, rate_hz=rate_hz)
+    bare = BulletWorld(sim.world_params, sim.table, rate_hz=rate_hz)
+    try:
+        bare.add_vehicles(sim.vehicles, poses)
+        sim.settle(SETTLE_S)
+        driver = BenchDriver(n_cars, sim.dt)
+        wall = _drive(sim, driver, ticks)
+
+        bare_loop(bare, 50)  # warm-up
+        bare_wall = bare_loop(bare, ticks)
+
+        result = {
+            "mode": "offline", "vehicle": vehicle, "world": WORLD,
+            "cars": n_cars, "seconds": ticks / rate_hz, "rate_hz": rate_hz, "ticks": ticks,
+            "wall_s": wall,
+            "ticks_per_s": ticks / wall,
+            "us_per_car_tick": 1e6 * wall / (ticks * n_cars),
+            "bare_wall_s": bare_wall,
+            "bare_us_per_car_tick": 1e6 * bare_wall / (ticks * n_cars),
+            "overhead_ratio": wall / bare_wall,
+            "real_time_factor": ticks / rate_hz / wall,
+        }
+        if profile:
+            n = min(ticks, max(1, int(round(PROFILE_S * rate_hz))))
+            shares = _profile_model(sim, driver, n)
+            phase_s: dict[str, float] = {}
+            bare_total = bare_loop(bare, n, phase_s)
+            shares["bare"] = {k: v / bare_total for k, v in phase_s.items()}
+            result["profile"] = shares
+        result["final_gear"] = np.bincount(sim.state.powertrain.gearbox.gear.clip(0)).tolist()
+        result["mean_speed_m_s"] = float(np.mean(sim.forward_speed()))
+    finally:
+        bare.close()
+        sim.close()
+    result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return result
+
+
+def format_bench(result: dict) -> str:
+    """The figures of :func:`offline_bench` as a few readable lines."""
+    r = result
+    lines = [
+        f"offline bench: {r['cars']} x {r['vehicle']} on {r['world']}, "
+        f"{r['seconds']:g} s simulated at {r['rate_hz']:g} Hz ({r['ticks']} ticks)",
+        f"  wall {r['wall_s']:.2f} s   {r['ticks_per_s']:.0f} ticks/s   "
+        f"real-time factor {r['real_time_factor']:.2f}",
+        f"  {r['us_per_car_tick']:.1f} us per car-tick  (bare pybullet loop "
+        f"{r['bare_us_per_car_tick']:.1f} us, overhead ratio {r['overhead_ratio']:.2f})",
+        f"  peak RSS {r['peak_rss_mb']:.0f} MB   cars per gear {r['final_gear']}   "
+        f"mean speed {r['mean_speed_m_s']:.1f} m/s",
+    ]
+    p = r.get("profile")
+    if p:
+        shares = "  ".join(f"{k} {100 * v:.0f}%" for k, v in p.items() if k != "bare")
+        lines.append(f"  tick: {shares}")
+        bare = "  ".join(f"{k} {100 * v:.0f}%" for k, v in p["bare"].items())
+        lines.append(f"  bare: {bare}")
+    return "\n".join(lines)
