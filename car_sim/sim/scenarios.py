@@ -92,6 +92,35 @@ class Driver:
                 rpm < 0.4 * self.v.engine.rev_limit_rpm:
             self.inp.shift[:] = -1
 
+    def hold_line(self):
+        """Remember the current pose's straight line; :meth:`line_steer` keeps to it."""
+        self._line = (self.sim.base_link_position()[0, :2].copy(), float(self.sim.yaw()[0]))
+
+    def line_steer(self):
+        """Pure pursuit onto the remembered straight line [-1, 1]."""
+        return self.pursue(lambda x_along: 0.0)[0]
+
+    def pursue(self, lateral_of):
+        """Pure pursuit onto a path given as lateral offset ``lateral_of(s)``
+        [m] from the remembered line at distance ``s`` along it."""
+        origin, yaw0 = self._line
+        c, s_ = math.cos(yaw0), math.sin(yaw0)
+        pos = self.sim.base_link_position()[0, :2] - origin
+        along = pos[0] * c + pos[1] * s_
+        side = -pos[0] * s_ + pos[1] * c
+        speed = abs(float(self.sim.forward_speed()[0]))
+        look = max(6.0, 0.6 * speed)
+        goal_along, goal_side = along + look, lateral_of(along + look)
+        yaw = float(self.sim.yaw()[0]) - yaw0
+        alpha = math.atan2(goal_side - side, goal_along - along) - yaw
+        alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
+        dist = math.hypot(goal_side - side, goal_along - along)
+        delta = math.atan2(2 * self.v.wheelbase_m * math.sin(alpha), dist)
+        st = self.v.steering
+        limit = float(np.interp(speed, [st.low_speed_m_s, st.high_speed_m_s],
+                                [st.max_angle_low_speed_rad, st.max_angle_high_speed_rad]))
+        return max(-1.0, min(1.0, delta / limit)), side - lateral_of(along)
+
     def step(self, throttle=0.0, brake=0.0, steer=0.0, handbrake=0.0, clutch=0.0):
         self.gear_logic()
         i = self.inp
@@ -120,11 +149,12 @@ def accel(v, opts: Options):
     sim = _sim(v, opts, spawn="straight" if opts.surface in (None, "dry_asphalt") else None)
     sim.settle()
     d = Driver(sim, auto_downshift=False)
+    d.hold_line()
     x0 = float(sim.base_link_position()[0, 0])
     t0 = sim.t
     ts, vs, xs = [], [], []
     while sim.t - t0 < 40.0:
-        d.step(throttle=1.0)
+        d.step(throttle=1.0, steer=d.line_steer())
         ts.append(sim.t - t0)
         vs.append(float(sim.forward_speed()[0]))
         xs.append(float(sim.base_link_position()[0, 0]) - x0)
@@ -140,12 +170,14 @@ def accel(v, opts: Options):
 def _brake_from(sim, d, speed, seconds=20.0):
     sim.set_speed(0, speed)
     d.inp.gear_request[:] = 0  # neutral: brakes alone
+    d.hold_line()
     p0 = sim.base_link_position()[0].copy()
     t0 = sim.t
     while sim.t - t0 < seconds:
         d.inp.shift[:] = 0
         d.inp.throttle[:] = 0.0
         d.inp.brake[:] = 1.0
+        d.inp.steer[:] = d.line_steer()
         sim.step(d.inp)
         d.inp.gear_request[:] = GEAR_NONE
         if abs(float(sim.forward_speed()[0])) < 0.05:
@@ -225,10 +257,11 @@ def topspeed(v, opts: Options):
     sim = _sim(v, opts, spawn="straight" if opts.surface in (None, "dry_asphalt") else None)
     sim.settle()
     d = Driver(sim, auto_downshift=False)
+    d.hold_line()
     best, t_best = 0.0, sim.t
     x0 = float(sim.base_link_position()[0, 0])
     while sim.t < 400.0:
-        d.step(throttle=1.0)
+        d.step(throttle=1.0, steer=d.line_steer())
         speed = float(sim.forward_speed()[0])
         if speed > best + 0.01:
             best, t_best = speed, sim.t
@@ -378,18 +411,23 @@ def hill(v, opts: Options):
 
 
 def surfaces(v, opts: Options):
+    """0-50 km/h and 50-0 km/h on each surface lane.  Traction control is
+    switched on for the launch (a driver feathering the throttle on loose
+    ground); braking uses the preset's ABS unless ``--abs`` says otherwise."""
     v = _with_abs(v, opts.abs)
+    v_launch = replace(v, traction_control=replace(v.traction_control, enabled=True))
     out = {}
     world = load_world("proving_ground")
     for name in load_surfaces():
         spawn = f"lane_{name}"
-        sim = OfflineSim([v], world, spawns=[spawn], rate_hz=opts.rate_hz, gui=opts.gui)
+        sim = OfflineSim([v_launch], world, spawns=[spawn], rate_hz=opts.rate_hz, gui=opts.gui)
         sim.settle()
         d = Driver(sim, auto_downshift=False)
+        d.hold_line()
         t0 = sim.t
         t50 = None
         while sim.t - t0 < 60.0:
-            d.step(throttle=1.0)
+            d.step(throttle=1.0, steer=d.line_steer())
             if float(sim.forward_speed()[0]) >= 50 * KMH:
                 t50 = sim.t - t0
                 break
@@ -404,43 +442,35 @@ def surfaces(v, opts: Options):
 
 def slalom(v, opts: Options):
     """Slalom at a steady speed (default 60 km/h) through 10 gates 18 m apart,
-    following y = 2 m sin(pi x / 18 m) with pure pursuit."""
+    following y = 0.8 m sin(pi s / 18 m) with pure pursuit."""
     speed = (opts.speed_kmh or 60.0) * KMH
     world = None if opts.surface in (None, "dry_asphalt") else flat_world(opts.surface)
-    x_start = 0.0 if world is None else 0.0
-    sim = _sim(v, opts, spawn=(x_start - 60.0, -300.0, 0.0) if world is None else None,
-               world=world)
+    sim = _sim(v, opts, spawn=(-60.0, -300.0, 0.0) if world is None else None, world=world)
     sim.settle()
     d = Driver(sim)
     sim.set_speed(0, speed)
     d.inp.gear_request[:] = _cruise_gear(v, speed)
     sim.step(d.inp)
-    y0 = float(sim.base_link_position()[0, 1])
-    x0 = float(sim.base_link_position()[0, 0]) + 60.0
-    amp, pitch, gates = 2.0, 18.0, 10
-    L = v.wheelbase_m
+    d.hold_line()
+    # cones 18 m apart passed 0.8 m either side: peak a = A (pi v / 18 m)^2, 0.7 g at 60 km/h
+    amp, pitch, gates, run_in = 0.8, 18.0, 10, 40.0
+
+    def path(s):
+        return amp * math.sin(math.pi * (s - run_in) / pitch) if s > run_in else 0.0
+
     lat, err = [], []
     t_in = None
+    origin = d._line[0]
     while sim.t < 60.0:
-        pos = sim.base_link_position()[0, :2]
-        x, y = float(pos[0]), float(pos[1])
-        look = max(6.0, 0.5 * speed)
-        xg = x + look
-        yg = y0 + (amp * math.sin(math.pi * (xg - x0) / pitch) if xg > x0 else 0.0)
-        yaw = float(sim.yaw()[0])
-        alpha = math.atan2(yg - y, xg - x) - yaw
-        delta = math.atan2(2 * L * math.sin(alpha), math.hypot(xg - x, yg - y))
-        limit = float(np.interp(abs(speed), [v.steering.low_speed_m_s, v.steering.high_speed_m_s],
-                                [v.steering.max_angle_low_speed_rad,
-                                 v.steering.max_angle_high_speed_rad]))
+        steer, e = d.pursue(path)
         thr, brk = d.speed_control(speed)
-        d.step(throttle=thr, brake=brk, steer=max(-1.0, min(1.0, delta / limit)))
-        if x > x0:
+        d.step(throttle=thr, brake=brk, steer=steer)
+        along = float(sim.base_link_position()[0, 0] - origin[0])
+        if along > run_in:
             t_in = sim.t if t_in is None else t_in
-            ref = y0 + amp * math.sin(math.pi * (x - x0) / pitch)
-            err.append(abs(y - ref))
+            err.append(abs(e))
             lat.append(float(sim.forward_speed()[0]) * float(sim.cs.angular_velocity[0, 2]))
-        if x > x0 + gates * pitch:
+        if along > run_in + gates * pitch:
             break
     t_out = sim.t
     sim.close()
