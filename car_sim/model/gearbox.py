@@ -162,22 +162,23 @@ def step_gearbox(state: GearboxState, p: GearboxArrays, ratios: RatioTable,
 
     # Automatic: the request selects R / N / D (any forward gear = D).
     auto = p.automatic
-    sel = np.where(explicit, np.sign(gear_request), np.sign(current))
-    in_drive = auto & (sel > 0)
-    rpm_now = input_rpm_per_gear(current)
-    rpm_up = input_rpm_per_gear(np.minimum(current + 1, p.n_forward))
-    rpm_down = input_rpm_per_gear(np.maximum(current - 1, 1))
-    settled = state.since_shift_s >= p.min_time_between_shifts_s
-    can_up = in_drive & (current >= 1) & (current < p.n_forward) & settled
-    can_down = in_drive & (current > 1) & settled
-    up = can_up & (rpm_now > p.upshift_rpm) & (rpm_up > p.downshift_rpm)
-    kick = can_down & (throttle >= p.kickdown_throttle) & (rpm_down < 0.92 * p.upshift_rpm)
-    down = can_down & ((rpm_now < p.downshift_rpm) | kick) & ~up
-    auto_want = np.where(up, current + 1, np.where(down, current - 1, GEAR_NONE))
-    auto_want = np.where(in_drive & (current <= 0), 1, auto_want)
-    auto_want = np.where(auto & explicit & (sel <= 0) & (gear_request != current),
-                         gear_request.clip(-1, 0), auto_want)
-    want = np.where(auto, auto_want, want)
+    if p.any_automatic:  # (its choice applies to automatic gearboxes only)
+        sel = np.where(explicit, np.sign(gear_request), np.sign(current))
+        in_drive = auto & (sel > 0)
+        rpm_now = input_rpm_per_gear(current)
+        rpm_up = input_rpm_per_gear(np.minimum(current + 1, p.n_forward))
+        rpm_down = input_rpm_per_gear(np.maximum(current - 1, 1))
+        settled = state.since_shift_s >= p.min_time_between_shifts_s
+        can_up = in_drive & (current >= 1) & (current < p.n_forward) & settled
+        can_down = in_drive & (current > 1) & settled
+        up = can_up & (rpm_now > p.upshift_rpm) & (rpm_up > p.downshift_rpm)
+        kick = can_down & (throttle >= p.kickdown_throttle) & (rpm_down < 0.92 * p.upshift_rpm)
+        down = can_down & ((rpm_now < p.downshift_rpm) | kick) & ~up
+        auto_want = np.where(up, current + 1, np.where(down, current - 1, GEAR_NONE))
+        auto_want = np.where(in_drive & (current <= 0), 1, auto_want)
+        auto_want = np.where(auto & explicit & (sel <= 0) & (gear_request != current),
+                             gear_request.clip(-1, 0), auto_want)
+        want = np.where(auto, auto_want, want)
 
     want = np.where(want == GEAR_NONE, GEAR_NONE, clip(want, -1, p.n_forward))
     requested = (want != GEAR_NONE) & (want != current) & (want != state.target)

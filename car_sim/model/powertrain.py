@@ -162,31 +162,37 @@ class Powertrain:
             s.stalled = s.stalled | dies
             locked = locked & ~dies
 
-        # Slipping: friction torque from engine to input shaft, at most the
-        # capacity; proportional to the slip within the band the capacity
-        # could close on the engine alone in two ticks, so it fades out
-        # instead of chattering around zero slip.
         slip = s.omega_e_rad_s - omega_in
-        band = 2.0 * dt * capacity / self.inertia
-        t_slip = capacity * clip(slip / np.maximum(band, 1e-9), -1.0, 1.0)
-        t_clutch = np.where(locked, t_engine, t_slip)
-        omega_free = s.omega_e_rad_s + dt * (t_engine - t_clutch) / self.inertia
-        # Lock when the slip closes -- crossed since the last tick (the
-        # driveline caught up; it answers one tick late), would cross within
-        # this tick (the engine caught up), or lies within the proportional
-        # band (where the torque needed is below the capacity) -- and the
-        # capacity carries the engine torque.
-        crossed = slip * s.slip_rad_s < 0.0
-        closes = ~locked & in_gear & has_capacity & (
-            crossed | (np.sign(omega_free - omega_in) != np.sign(slip))
-            | (np.abs(slip) < band))
-        newly = closes & carries
-        omega_e = omega_free
-        locked = locked | newly
-        t_clutch = np.where(newly, t_engine, t_clutch)
-        omega_e = np.where(locked, omega_in, omega_e)
-        if s.stalled.any():
-            omega_e = np.where(s.stalled & ~locked, np.maximum(omega_e, 0.0), omega_e)
+        if locked.all():
+            # Every clutch locked (cruising): no slipping torque and nothing
+            # left to lock -- what the general case below comes to then.
+            t_clutch = t_engine.copy()
+            omega_e = omega_in
+        else:
+            # Slipping: friction torque from engine to input shaft, at most the
+            # capacity; proportional to the slip within the band the capacity
+            # could close on the engine alone in two ticks, so it fades out
+            # instead of chattering around zero slip.
+            band = 2.0 * dt * capacity / self.inertia
+            t_slip = capacity * clip(slip / np.maximum(band, 1e-9), -1.0, 1.0)
+            t_clutch = np.where(locked, t_engine, t_slip)
+            omega_free = s.omega_e_rad_s + dt * (t_engine - t_clutch) / self.inertia
+            # Lock when the slip closes -- crossed since the last tick (the
+            # driveline caught up; it answers one tick late), would cross within
+            # this tick (the engine caught up), or lies within the proportional
+            # band (where the torque needed is below the capacity) -- and the
+            # capacity carries the engine torque.
+            crossed = slip * s.slip_rad_s < 0.0
+            closes = ~locked & in_gear & has_capacity & (
+                crossed | (np.sign(omega_free - omega_in) != np.sign(slip))
+                | (np.abs(slip) < band))
+            newly = closes & carries
+            omega_e = omega_free
+            locked = locked | newly
+            t_clutch = np.where(newly, t_engine, t_clutch)
+            omega_e = np.where(locked, omega_in, omega_e)
+            if s.stalled.any():
+                omega_e = np.where(s.stalled & ~locked, np.maximum(omega_e, 0.0), omega_e)
         s.omega_e_rad_s = np.maximum(omega_e, 0.0)
         s.locked = locked
         s.slip_rad_s = np.where(in_gear, slip, 0.0)

@@ -80,6 +80,8 @@ class SurfaceArrays:
         B, C, D, _ = self.mf_long
         self.initial_slope_long = tire_model.initial_slope(B, C, D)
         self.slope_step_long = 1e-4 * self.peak_long   # finite-difference step
+        self.slope_step_long_neg = -self.slope_step_long
+        self.any_wading = bool(np.any(self.wading_drag_n_s2_m2 > 0.0))
         # slip_state_cap = rest + (SLIP_STATE_LIMIT - rest) * t, rest = 1 / (B C)
         self.cap_rest_long = 1.0 / (B * C)
         self.cap_span_long = tire_model.SLIP_STATE_LIMIT - self.cap_rest_long
@@ -127,14 +129,19 @@ def _surface_mu(p: TireWheelArrays, s: SurfaceArrays, fz, speed):
     return mu / (1.0 + ratio * ratio)
 
 
-def low_speed_damping_gain(vx, p: TireWheelArrays, s: SurfaceArrays, mu):
-    """``w tau`` of the low-speed damping term (thesis-free addition, see
-    :mod:`car_sim.model.tire`): the damped slip is ``u + w tau v_slip / sigma``.
+def low_speed_damping_gain(speed_m_s, p: TireWheelArrays, s: SurfaceArrays, mu):
+    """``w tau`` of the low-speed damping term (see :mod:`car_sim.model.tire`):
+    the damped slip is ``u + w tau v_slip / sigma``.  ``speed_m_s`` is the
+    contact's longitudinal speed (its sign does not matter).
 
-    Depends on the contact velocity and friction only, so one value serves
-    every force evaluation of a tick.
+    Depends on the contact speed and friction only, so one value serves every
+    force evaluation of a tick.
     """
-    w = tire_model.low_speed_weight(vx, p.low_speed_m_s)
+    if (np.abs(speed_m_s) >= p.low_speed_m_s).all():
+        # Every wheel above the low-speed band: the weight is exactly 0
+        # (0.5 (1 + cos(pi))), and so is w tau -- skip computing tau.
+        return np.zeros(np.shape(speed_m_s))
+    w = tire_model.low_speed_weight(speed_m_s, p.low_speed_m_s)
     tau = tire_model.low_speed_damping_time(p.low_speed_damping_ratio, p.sigma_long_m,
                                             s.initial_slope_long, mu)
     return w * tau
@@ -166,7 +173,7 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
     slip_long, slip_lat = state.slip_long, state.slip_lat
     # Damped slip u_eff = u + d v_slip, v_slip = omega r - vx; d depends on
     # vx and mu only, so it holds for the whole step.
-    wt = low_speed_damping_gain(vx, p, s, mu)
+    wt = low_speed_damping_gain(abs_vx, p, s, mu)
     d = wt / p.sigma_long_m
     v_slip = state.omega_rad_s * r - vx
     u_eff0 = slip_long + wt * v_slip / p.sigma_long_m
@@ -176,7 +183,7 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
     # peak), explicit where it is flat or falling (sliding), which is not stiff.
     # Fx at u_eff0 and at u_eff0 + h come from one evaluation on both rows.
     slope0 = s.initial_slope_long * mu * fz
-    h = np.where(u_eff0 < 0.0, -s.slope_step_long, s.slope_step_long)
+    h = np.where(u_eff0 < 0.0, s.slope_step_long_neg, s.slope_step_long)
     fx0, fx_h = tire_model.combined_fx(np.stack((u_eff0, u_eff0 + h)), slip_lat, fz, mu,
                                        s.mf_long, s.peak_long, s.peak_lat)
     k = clip((fx_h - fx0) / h, 0.0, slope0)
@@ -215,8 +222,12 @@ def step_tire_wheel(state: TireWheelState, vx, vy, fz, drive_torque_nm, brake_to
     u_eff = state.slip_long + wt * v_slip / p.sigma_long_m
     fx, fy = tire_model.combined_forces(u_eff, state.slip_lat, fz, mu, mu, s.mf_long, s.mf_lat,
                                         s.peak_long, s.peak_lat)
-    drag = -s.wading_drag_n_s2_m2 * vx * abs_vx * (fz > 0)
-    return TireWheelResult(fx + drag, fy, drag, rolling, mu, mu)
+    if s.any_wading:
+        drag = -s.wading_drag_n_s2_m2 * vx * abs_vx * (fz > 0)
+        fx = fx + drag
+    else:  # no standing water under any wheel: the drag is zero
+        drag = np.zeros_like(fx)
+    return TireWheelResult(fx, fy, drag, rolling, mu, mu)
 
 
 def couple(omega, inertia, coupling: Coupling, capacity_nm, dt):
@@ -233,11 +244,12 @@ def couple(omega, inertia, coupling: Coupling, capacity_nm, dt):
     key = coupling._key
     n = coupling._n
     w = coupling.wheel
+    inertia_w = inertia[w]
     sums = np.bincount(key, weights=omega[w] / n, minlength=2 * coupling.n_pairs)
-    comp = np.bincount(key, weights=1.0 / (inertia[w] * n * n), minlength=2 * coupling.n_pairs)
+    comp = np.bincount(key, weights=1.0 / (inertia_w * n * n), minlength=2 * coupling.n_pairs)
     mean_a, mean_b = sums[0::2], sums[1::2]
     torque = (mean_a - mean_b) / (dt * (comp[0::2] + comp[1::2]))
     torque = clip(torque, -capacity_nm, capacity_nm)
     out = omega.copy()
-    out[w] += coupling._sign * torque[coupling.pair] * dt / (n * inertia[w])
+    out[w] += coupling._sign * torque[coupling.pair] * dt / (n * inertia_w)
     return out

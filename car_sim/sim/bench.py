@@ -33,14 +33,17 @@ WORLD = "proving_ground"
 # slopes, bumps, ramp and rough patch (y >= -180 m) and the obstacles: the
 # cars start in a grid here and drive towards +x.
 AREA_X_M = (0.0, 2000.0)
-AREA_Y_M = (-470.0, -210.0)
+AREA_Y_M = (-450.0, -210.0)
 MIN_ROW_SPACING_M = 10.0
 SETTLE_S = 0.5
 PROFILE_S = 0.5           # simulated time of each profiling pass (at most ``seconds``)
 THROTTLE = 0.5
-UPSHIFT_RPM = 5500.0      # 1st -> 2nd
-STEER_AMPLITUDE = 0.1     # of full lock
+CRUISE_M_S = 15.0         # lift off above this ...
+END_MARGIN_M = 100.0      # ... or slower, to stop this short of the ground's far end
+UPSHIFT_RPM = 2500.0      # 1st -> 2nd (about 4 s after the launch)
+STEER_AMPLITUDE = 0.03    # of full lock
 STEER_RATE_RAD_S = 0.6
+HEADING_GAIN = 1.0        # steer per rad of heading error (holds the start heading)
 
 
 def spawn_grid(n: int) -> list[tuple[float, float, float]]:
@@ -56,23 +59,25 @@ def spawn_grid(n: int) -> list[tuple[float, float, float]]:
 
 
 class BenchDriver:
-    """The same programme for every car, each with its own steering phase:
-    gear 1 requested on the first tick, half throttle (the automatic clutch
-    launches), an upshift to 2nd above ``UPSHIFT_RPM``, a slow weave."""
+    """The same programme for every car: gear 1 requested on the first tick,
+    half throttle (the automatic clutch launches) up to ``cruise_m_s``, an
+    upshift to 2nd above ``UPSHIFT_RPM``, a slow weave about the start heading
+    (held by a proportional correction, so long runs stay on the open area).
+    All cars weave in step, so neighbours keep their distance."""
 
-    def __init__(self, n: int, dt: float):
+    def __init__(self, n: int, dt: float, cruise_m_s: float = CRUISE_M_S):
         self.inputs = DriverInputs.neutral(n)
-        self.inputs.throttle[:] = THROTTLE
         self.dt = dt
-        self.phase = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+        self.cruise_m_s = cruise_m_s
         self.tick = 0
 
     def __call__(self, sim: OfflineSim) -> DriverInputs:
         inp, pt = self.inputs, sim.state.powertrain
         inp.gear_request[:] = 1 if self.tick == 0 else GEAR_NONE
+        inp.throttle[:] = np.where(sim.forward_speed() < self.cruise_m_s, THROTTLE, 0.0)
         inp.shift[:] = (pt.gearbox.target == 1) & (pt.omega_e_rad_s > UPSHIFT_RPM * np.pi / 30)
-        inp.steer[:] = STEER_AMPLITUDE * np.sin(STEER_RATE_RAD_S * self.tick * self.dt
-                                                + self.phase)
+        weave = STEER_AMPLITUDE * math.cos(STEER_RATE_RAD_S * self.tick * self.dt)
+        inp.steer[:] = weave - HEADING_GAIN * sim.yaw()   # start heading 0
         self.tick += 1
         return inp
 
@@ -101,8 +106,8 @@ class _PhaseTimer:
         return getattr(self._target, name)
 
 
-MODEL_PHASES = {"step_controls": "model", "step_powertrain": "model",
-                "wheel_torques": "model", "step_wheels": "model"}
+MODEL_PHASES = {"step_controls": "controls", "step_powertrain": "powertrain",
+                "wheel_torques": "wheel_torques", "step_wheels": "wheels"}
 WORLD_PHASES = {"cast_rays": "rays", "apply_and_step": "apply_step",
                 "chassis_state": "chassis_state"}
 
@@ -115,9 +120,10 @@ def _drive(sim: OfflineSim, driver: BenchDriver, ticks: int) -> float:
 
 
 def _profile_model(sim: OfflineSim, driver: BenchDriver, ticks: int) -> dict:
-    """Shares of the tick: model, rays (+ suspension and contact frames),
-    apply_step (force sums, pybullet calls, step), chassis_state, and the rest
-    (driver, speeds, aero, telemetry)."""
+    """Shares of the tick: model (and its parts, ``model_parts``), rays (the
+    ray batch, suspension and contact frames), apply_step (force sums,
+    pybullet calls, step), chassis_state, and the rest (driver, speeds, aero,
+    telemetry)."""
     seconds: dict[str, float] = {}
     vs, world = sim.vs, sim.world
     sim.vs = _PhaseTimer(vs, MODEL_PHASES, seconds)
@@ -126,8 +132,11 @@ def _profile_model(sim: OfflineSim, driver: BenchDriver, ticks: int) -> dict:
         total = _drive(sim, driver, ticks)
     finally:
         sim.vs, sim.world = vs, world
-    shares = {k: v / total for k, v in seconds.items()}
+    parts = {k: seconds.pop(k) / total for k in set(MODEL_PHASES.values())}
+    shares = {"model": sum(parts.values())}
+    shares.update((k, v / total) for k, v in seconds.items())
     shares["other"] = max(0.0, 1.0 - sum(shares.values()))
+    shares["model_parts"] = {k: parts[k] for k in MODEL_PHASES.values()}
     return shares
 
 
@@ -145,7 +154,10 @@ def offline_bench(n_cars: int, seconds: float, rate_hz: float = 500.0,
     try:
         bare.add_vehicles(sim.vehicles, poses)
         sim.settle(SETTLE_S)
-        driver = BenchDriver(n_cars, sim.dt)
+        g = sim.world_params.ground
+        room_m = g.center_m[0] + 0.5 * g.size_m[0] - END_MARGIN_M - max(x for x, _, _ in poses)
+        duration_s = ticks / rate_hz + (PROFILE_S if profile else 0.0)
+        driver = BenchDriver(n_cars, sim.dt, min(CRUISE_M_S, room_m / duration_s))
         wall = _drive(sim, driver, ticks)
 
         bare_loop(bare, 50)  # warm-up
@@ -169,7 +181,8 @@ def offline_bench(n_cars: int, seconds: float, rate_hz: float = 500.0,
             bare_total = bare_loop(bare, n, phase_s)
             shares["bare"] = {k: v / bare_total for k, v in phase_s.items()}
             result["profile"] = shares
-        result["final_gear"] = np.bincount(sim.state.powertrain.gearbox.gear.clip(0)).tolist()
+        gears, counts = np.unique(sim.state.powertrain.gearbox.gear, return_counts=True)
+        result["cars_per_gear"] = {str(g): int(c) for g, c in zip(gears, counts)}
         result["mean_speed_m_s"] = float(np.mean(sim.forward_speed()))
     finally:
         bare.close()
@@ -188,13 +201,15 @@ def format_bench(result: dict) -> str:
         f"real-time factor {r['real_time_factor']:.2f}",
         f"  {r['us_per_car_tick']:.1f} us per car-tick  (bare pybullet loop "
         f"{r['bare_us_per_car_tick']:.1f} us, overhead ratio {r['overhead_ratio']:.2f})",
-        f"  peak RSS {r['peak_rss_mb']:.0f} MB   cars per gear {r['final_gear']}   "
-        f"mean speed {r['mean_speed_m_s']:.1f} m/s",
+        f"  peak RSS {r['peak_rss_mb']:.0f} MB   at the end: mean speed "
+        f"{r['mean_speed_m_s']:.1f} m/s, cars per gear {r['cars_per_gear']}",
     ]
     p = r.get("profile")
     if p:
-        shares = "  ".join(f"{k} {100 * v:.0f}%" for k, v in p.items() if k != "bare")
-        lines.append(f"  tick: {shares}")
+        shares = "  ".join(f"{k} {100 * v:.0f}%" for k, v in p.items()
+                           if k not in ("bare", "model_parts"))
+        parts = ", ".join(f"{k} {100 * v:.0f}%" for k, v in p["model_parts"].items())
+        lines.append(f"  tick: {shares}  (model: {parts})")
         bare = "  ".join(f"{k} {100 * v:.0f}%" for k, v in p["bare"].items())
         lines.append(f"  bare: {bare}")
     return "\n".join(lines)

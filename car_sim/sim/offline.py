@@ -70,6 +70,8 @@ class OfflineSim:
         self._aero_x = np.array([
             v.axles[-1].x_m + v.aero.downforce_front_share * v.wheelbase_m - v.chassis.cg_x_m
             for v in self.vehicles])
+        self._half_rho = 0.5 * self.vs.air_density            # q = half_rho v^2
+        self._half_rho_cd_a = self._half_rho * self.vs.drag_area_m2
         self._wheel_vehicle = L.vehicle
 
     def resolve_spawn(self, spawn, index=0):
@@ -126,12 +128,11 @@ class OfflineSim:
         return self.last
 
     def _aero(self, cs):
-        vs = self.vs
         v = cs.velocity
         speed = row_norm(v)
-        q = 0.5 * vs.air_density * speed * speed
-        drag = -(0.5 * vs.air_density * vs.drag_area_m2 * speed)[:, None] * v
-        down = -(q * vs.downforce_area_m2)[:, None] * cs.rotation[:, :, 2]
+        q = self._half_rho * speed * speed
+        drag = -(self._half_rho_cd_a * speed)[:, None] * v
+        down = -(q * self.vs.downforce_area_m2)[:, None] * cs.rotation[:, :, 2]
         arm = cs.rotation[:, :, 0] * self._aero_x[:, None]
         return drag + down, cross(arm, down)
 

@@ -309,14 +309,16 @@ class BulletWorld:
         # Per body: ((x, y, z), (qx, qy, qz, qw)) + ((vx, vy, vz), (wx, wy, wz)).
         rows = [get_pose(body, physicsClientId=cid) + get_vel(body, physicsClientId=cid)
                 for body in self.bodies]
-        a = _floats(map(_flatten, rows), len(rows), 13)
+        n = len(rows)
+        a = np.fromiter(_flatten(_flatten(rows)), float, 13 * n).reshape(n, 13)
         pos, quat, vel, ang = a[:, 0:3], a[:, 3:7], a[:, 7:10], a[:, 10:13]
         return ChassisState(pos, quat, quat_to_matrix(quat), vel, ang)
 
     def ray_endpoints(self, cs: ChassisState):
         """Each wheel's ray: from its top mount down the body's -z axis (W, 3) each."""
-        R = cs.rotation[self.wheel_vehicle]
-        mount = cs.position[self.wheel_vehicle] + np.einsum("wij,wj->wi", R, self.mount_local)
+        wv = self.wheel_vehicle
+        R = cs.rotation.take(wv, axis=0)
+        mount = cs.position.take(wv, axis=0) + np.einsum("wij,wj->wi", R, self.mount_local)
         return mount, mount - R[:, :, 2] * self._ray_reach[:, None]
 
     def cast_rays(self, cs: ChassisState, wheel_angle_rad) -> WheelContact:
@@ -329,8 +331,9 @@ class BulletWorld:
         up = R[:, :, 2]
         reach = self._ray_reach
         to = mount - up * reach[:, None]
-        results = pybullet.rayTestBatch(mount.tolist(), to.tolist(),
-                                        collisionFilterMask=GROUP_GROUND,
+        # pybullet reads numpy arrays directly (as fast as lists, without
+        # building the lists first).
+        results = pybullet.rayTestBatch(mount, to, collisionFilterMask=GROUP_GROUND,
                                         physicsClientId=self.cid)
         n = len(results)
         body = np.fromiter(map(_BODY, results), np.int64, n)
@@ -426,7 +429,6 @@ class BulletWorld:
             pass
 
 
-
 def bare_loop(world: BulletWorld, ticks: int, phase_s: dict | None = None) -> float:
     """The pybullet calls of ``ticks`` offline ticks without the model: the
     floor a benchmark compares the full tick against.  Returns wall seconds.
@@ -447,7 +449,7 @@ def bare_loop(world: BulletWorld, ticks: int, phase_s: dict | None = None) -> fl
 
     cid = world.cid
     cs = world.chassis_state()
-    ray_from, ray_to = (a.tolist() for a in world.ray_endpoints(cs))
+    ray_from, ray_to = world.ray_endpoints(cs)   # arrays, as cast_rays passes them
     g = -world.client.getPhysicsEngineParameters()["gravityAccelerationZ"]
     bodies = list(world.bodies)
     # (body, force holding it up, point of application = its centre of mass)
