@@ -150,9 +150,10 @@ def test_parked_car_stays_put_and_its_wheels_do_not_spin():
     assert spin < 1e-3
 
 
-def test_handbrake_holds_on_15_percent_and_the_car_climbs_30_percent():
+@pytest.mark.parametrize("vehicle", [SKY, MX5], ids=["skyline", "mx5"])
+def test_handbrake_holds_on_15_percent_and_the_car_climbs_30_percent(vehicle):
     """Hold on a slope needs tan(theta) <= mu (SPEC §6): 0.15 on dry asphalt."""
-    r = run("hill", SKY)
+    r = run("hill", vehicle)
     assert r["held"] and r["creep_m"] < 0.05
     assert r["climbed_30pct"]
 

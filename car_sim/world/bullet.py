@@ -254,10 +254,8 @@ class BulletWorld:
                 pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.75, 0.1, 0.1, 1.0],
                 visualFramePosition=(np.array([b.center_x_m, 0.0, b.center_z_m]) - com).tolist()
             ) if self.gui else -1
-            cy, sy = math.cos(yaw), math.sin(yaw)
-            pos = [x + cy * com[0], y + sy * com[0], com[2] + self._ground_z(x, y)]
-            body = c.createMultiBody(ch.mass_kg, col, vis, basePosition=pos,
-                                     baseOrientation=c.getQuaternionFromEuler([0, 0, yaw]))
+            pos, orn = self._spawn_pose(v, com, x, y, yaw)
+            body = c.createMultiBody(ch.mass_kg, col, vis, basePosition=pos, baseOrientation=orn)
             c.changeDynamics(body, -1, localInertiaDiagonal=list(ch.inertia_kg_m2),
                              linearDamping=0.0, angularDamping=0.0, lateralFriction=0.6,
                              restitution=0.0)
@@ -413,14 +411,29 @@ class BulletWorld:
             out[:, k] = np.bincount(self.wheel_vehicle, weights=rows[:, k], minlength=n)
         return out
 
-    def reset_vehicle(self, i, x, y, yaw, speed_m_s=0.0):
-        """Place vehicle ``i``'s base_link at (x, y, yaw) at unloaded ride height."""
-        c = self.client
-        com = self.com_offset[i]
+    def _spawn_pose(self, v: VehicleParams, com, x, y, yaw):
+        """CoM position and orientation for base_link at (x, y, yaw) on the
+        ground, pitched to the ground under the front and rear axles (on a
+        slope a level body would sit in the incline)."""
         cy, sy = math.cos(yaw), math.sin(yaw)
-        pos = [x + cy * com[0], y + sy * com[0], com[2] + self._ground_z(x, y)]
-        c.resetBasePositionAndOrientation(self.bodies[i], pos, c.getQuaternionFromEuler([0, 0, yaw]))
-        c.resetBaseVelocity(self.bodies[i], [cy * speed_m_s, sy * speed_m_s, 0.0], [0, 0, 0])
+        L = v.wheelbase_m
+        z_rear = self._ground_z(x, y)
+        x_front = x + cy * v.axles[0].x_m
+        y_front = y + sy * v.axles[0].x_m
+        pitch = math.atan2(self._ground_z(x_front, y_front) - z_rear, L)
+        orn = self.client.getQuaternionFromEuler([0.0, -pitch, yaw])
+        R = np.array(self.client.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        base = np.array([x, y, z_rear])
+        return (base + R @ com).tolist(), orn
+
+    def reset_vehicle(self, i, x, y, yaw, speed_m_s=0.0):
+        """Place vehicle ``i``'s base_link at (x, y, yaw) at unloaded ride
+        height, pitched to the ground, moving forward at ``speed_m_s``."""
+        c = self.client
+        pos, orn = self._spawn_pose(self.vehicles[i], self.com_offset[i], x, y, yaw)
+        c.resetBasePositionAndOrientation(self.bodies[i], pos, orn)
+        fwd = np.array(c.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 0] * speed_m_s
+        c.resetBaseVelocity(self.bodies[i], fwd.tolist(), [0, 0, 0])
 
     def close(self):
         try:
