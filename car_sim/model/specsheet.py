@@ -115,10 +115,10 @@ def format_sheet(sheet: dict) -> str:
              f"  peak torque {sheet['peak_torque_nm']:.1f} N*m @ {sheet['peak_torque_rpm']:.0f} rpm",
              f"  rev limit   {sheet['rev_limit_rpm']:.0f} rpm, driven wheel radius "
              f"{sheet['driven_radius_m']:.3f} m",
-             "  gear  ratio  total   speed at rev limit"]
+             "  gear   ratio   total   speed at rev limit"]
     for g in sheet["gears"]:
         v = g["speed_at_rev_limit_m_s"]
-        lines.append(f"  {g['gear']:>4}  {g['ratio']:5.3f}  {g['total_ratio']:6.3f}  "
+        lines.append(f"  {g['gear']:>4}  {g['ratio']:6.3f}  {g['total_ratio']:6.3f}  "
                      f"{v:6.1f} m/s  {v * 3.6:6.1f} km/h")
     lines.append("  axle        load N  share  sag mm  ride Hz  damping")
     for a in sheet["axles"]:
