@@ -80,34 +80,33 @@ def test_water_grip_falls_with_speed_and_water_drags():
     assert out["water"] < out["wet_asphalt"] - 0.5
 
 
+def pull_away(sim, throttle, seconds):
+    """First gear, then ``throttle`` for ``seconds`` on every car."""
+    inp = DriverInputs.neutral(sim.n)
+    inp.gear_request[:] = 1
+    sim.step(inp)
+    inp.gear_request[:] = -128
+    inp.throttle[:] = throttle
+    for _ in range(int(seconds / sim.dt)):
+        sim.step(inp)
+
+
 def test_cars_collide_with_obstacles():
     """Driven into the wall at x = 2050 m, the car stops at it."""
     sim = OfflineSim([SKY], "proving_ground", spawns=[(2030.0, -60.0, 0.0)])
     sim.settle(1.0)
-    inp = DriverInputs.neutral(1)
-    inp.gear_request[:] = 1
-    sim.step(inp)
-    inp.gear_request[:] = -128
-    inp.throttle[:] = 0.6
-    for _ in range(int(6.0 / sim.dt)):
-        sim.step(inp)
+    pull_away(sim, 0.6, 6.0)
     front = sim.base_link_position()[0, 0] + SKY.chassis.body.center_x_m + SKY.chassis.body.length_m / 2
     sim.close()
     assert front < 2050.0 - 0.25 + 0.05  # wall face at 2049.75 m
 
 
 def test_cars_collide_with_each_other():
-    """Two cars side by side 1 m apart overlap nothing; pushed together they
-    do not pass through each other."""
+    """Two cars facing each other 12 m apart, driven together, do not pass
+    through each other."""
     sim = OfflineSim([SKY, SKY], "flat", spawns=[(0.0, 0.0, 0.0), (12.0, 0.0, 3.14159265)])
     sim.settle(1.0)
-    inp = DriverInputs.neutral(2)
-    inp.gear_request[:] = 1
-    sim.step(inp)
-    inp.gear_request[:] = -128
-    inp.throttle[:] = 0.5
-    for _ in range(int(5.0 / sim.dt)):
-        sim.step(inp)
+    pull_away(sim, 0.5, 5.0)
     x = sim.base_link_position()[:, 0]
     sim.close()
     b = SKY.chassis.body

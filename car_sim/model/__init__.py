@@ -17,8 +17,10 @@ names and comments) and vectorised step functions over wheels and vehicles:
 :mod:`.aero`              drag and downforce
 :mod:`.assists`           traction control
 :mod:`.vehicle`           whole-vehicle parameters and per-wheel layout
+:mod:`.vehicle_set`       the per-tick pipeline over many vehicles' arrays
 :mod:`.specsheet`         derived figures of a preset
 :mod:`.schema`            strict construction of parameters from mappings
+:mod:`.fastmath`          low-overhead numpy helpers for the per-tick path
 ========================  =====================================================
 """
 

@@ -138,10 +138,7 @@ class OfflineSim:
 
     def set_speed(self, i: int, speed_m_s: float):
         """Give vehicle ``i`` a forward speed with wheels rolling (no slip)."""
-        import pybullet
-        body = self.world.bodies[i]
-        fwd = self.cs.rotation[i, :, 0] * speed_m_s
-        pybullet.resetBaseVelocity(body, fwd.tolist(), [0, 0, 0], physicsClientId=self.world.cid)
+        self.world.set_velocity(i, self.cs.rotation[i, :, 0] * speed_m_s)
         wheels = self._wheel_vehicle == i
         self.state.wheels.omega_rad_s[wheels] = speed_m_s / self.vs.tire.radius_m[wheels]
         self.cs = self.world.chassis_state()

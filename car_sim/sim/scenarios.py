@@ -131,7 +131,7 @@ class Driver:
         i.clutch[:] = clutch
         return self.sim.step(i)
 
-    def speed_control(self, target_m_s, integral=[0.0]):
+    def speed_control(self, target_m_s):
         """PI speed controller -> (throttle, brake)."""
         err = target_m_s - float(self.sim.forward_speed()[0])
         self._i = getattr(self, "_i", 0.0) + err * self.sim.dt
@@ -356,11 +356,10 @@ def sag(v, opts: Options):
     n_axles = len(v.axles)
     length = sim.telemetry.length_m.reshape(n_axles, 2).mean(axis=1)
     static = [a.suspension.rest_length_m - float(x) for a, x in zip(v.axles, length)]
-    import pybullet
     sim.world.susp["c"][:] = 0.0
-    body, cid = sim.world.bodies[0], sim.world.cid
-    vel, ang = pybullet.getBaseVelocity(body, physicsClientId=cid)
-    pybullet.resetBaseVelocity(body, [vel[0], vel[1], vel[2] + 0.1], ang, physicsClientId=cid)
+    cs = sim.cs
+    sim.world.set_velocity(0, cs.velocity[0] + np.array([0.0, 0.0, 0.1]),
+                           cs.angular_velocity[0])
     sim.cs = sim.world.chassis_state()
     inp = DriverInputs.neutral(1)  # brakes off: pitching moves the contacts fore and aft
     trace = []

@@ -411,6 +411,11 @@ class BulletWorld:
             out[:, k] = np.bincount(self.wheel_vehicle, weights=rows[:, k], minlength=n)
         return out
 
+    def set_velocity(self, i, linear_m_s, angular_rad_s=(0.0, 0.0, 0.0)):
+        """Set vehicle ``i``'s CoM velocity (world frame)."""
+        pybullet.resetBaseVelocity(self.bodies[i], list(linear_m_s), list(angular_rad_s),
+                                   physicsClientId=self.cid)
+
     def _spawn_pose(self, v: VehicleParams, com, x, y, yaw):
         """CoM position and orientation for base_link at (x, y, yaw) on the
         ground, pitched to the ground under the front and rear axles (on a

@@ -1,0 +1,29 @@
+"""Layering (SPEC §2, STYLE 'Do' 2): pybullet is imported in exactly one
+module, the world adapter."""
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "car_sim"
+
+
+def imported_modules(path: Path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name.split(".")[0]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module.split(".")[0]
+
+
+def test_pybullet_is_imported_only_by_the_world_adapter():
+    users = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
+                   if {"pybullet", "pybullet_utils"} & set(imported_modules(p)))
+    assert users == ["world/bullet.py"]
+
+
+def test_the_checker_sees_imports(tmp_path):
+    f = tmp_path / "x.py"
+    f.write_text("def f():\n    import pybullet\n")
+    assert "pybullet" in set(imported_modules(f))
