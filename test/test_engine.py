@@ -86,3 +86,32 @@ def test_peak_figures_match_the_published_skyline_values():
     p, p_rpm, t, t_rpm = peak_figures(SKY.engine)
     assert p == pytest.approx(118e3, rel=0.01) and p_rpm == pytest.approx(7000.0)
     assert (t, t_rpm) == (176.0, 5600.0)
+
+
+def test_optional_stall_when_a_locked_engine_is_dragged_below_stall_speed():
+    """Stall enabled, no automatic clutch: braking to a stop in gear with the
+    clutch engaged kills the engine; with stall disabled (the default) the
+    engine keeps idling through the launch clutch."""
+    from dataclasses import replace
+    from car_sim.model.gearbox import GEAR_NONE
+
+    def stop_in_gear(engine, clutch):
+        pt = Powertrain([engine], [clutch], [SKY.gearbox])
+        s = pt.initial_state(gear=1)
+        ratio = SKY.gearbox.ratio(1) * SKY.gearbox.final_drive
+        s.omega_e_rad_s[:] = 2000 * RPM_TO_RAD_S
+        s.locked[:] = True
+        dt = 0.002
+        for k in range(1500):  # driveshaft slows from 2000 rpm-equivalent to 0 in 2 s
+            shaft = max(0.0, 2000 * RPM_TO_RAD_S / ratio * (1 - k * dt / 2.0))
+            out = pt.step(s, np.zeros(1), np.zeros(1), np.full(1, GEAR_NONE),
+                          np.zeros(1, int), np.array([shaft]), np.zeros(1), dt)
+        return s, out
+
+    s, out = stop_in_gear(replace(SKY.engine, stall_enabled=True),
+                          replace(SKY.clutch, auto=False))
+    assert s.stalled[0] and out.engine_torque_nm[0] <= 0.0
+    assert s.rpm[0] < SKY.engine.stall_rpm
+    s, _ = stop_in_gear(SKY.engine, SKY.clutch)
+    assert not s.stalled[0]
+    assert s.rpm[0] == pytest.approx(SKY.engine.idle_rpm, rel=0.05)
