@@ -17,11 +17,10 @@ class AeroParams:
     air_density_kg_m3: float = param("kg/m^3", gt=0.0, default=1.225, doc="ISA sea level")
 
 
-def drag_force(velocity_m_s, drag_area_m2, air_density_kg_m3):
-    """Drag ``-1/2 rho CdA |v| v`` [N] for velocities of shape (V, 3)."""
-    speed = np.linalg.norm(velocity_m_s, axis=-1, keepdims=True)
-    k = (0.5 * air_density_kg_m3 * drag_area_m2)[..., None]
-    return -k * speed * velocity_m_s
+def drag_force(velocity_m_s, speed_m_s, half_rho_cda):
+    """Drag ``-1/2 rho CdA |v| v`` [N] for velocities of shape (V, 3), given
+    their speeds and ``1/2 rho CdA`` [kg/m] per vehicle."""
+    return -(half_rho_cda * speed_m_s)[:, None] * velocity_m_s
 
 
 def downforce(speed_m_s, downforce_area_m2, air_density_kg_m3):

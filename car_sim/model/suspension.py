@@ -55,20 +55,26 @@ class SuspensionParams:
         return self.rest_length_m + self.travel_m
 
 
-def spring_length(hit: np.ndarray, hit_distance_m: np.ndarray, radius_m: np.ndarray,
-                  max_length_m: np.ndarray) -> np.ndarray:
-    """Spring length from a ray result (thesis eq. (2)); full droop without a hit."""
-    return np.where(hit, np.minimum(hit_distance_m - radius_m, max_length_m), max_length_m)
+def spring_length(hit, hit_distance_m, radius_m, max_length_m):
+    """Spring length and contact from a ray result (thesis eq. (2)).
 
-
-def compression_rate(mount_velocity: np.ndarray, ground_velocity: np.ndarray,
-                     up_axis: np.ndarray) -> np.ndarray:
-    """Analytic compression rate ``-dL/dt`` [m/s] from velocities (N, 3).
-
-    The spring shortens when the mount moves towards the ground along the up
-    axis: ``v_c = -(v_mount - v_ground) . up``.
+    ``hit_distance_m`` runs from the mount to the ground along the ray.  A
+    wheel touches when the ray hit and the spring would be no longer than
+    its full droop; otherwise it hangs at full droop.  Returns ``(length,
+    contact)``.
     """
-    return -np.einsum("ij,ij->i", mount_velocity - ground_velocity, up_axis)
+    length = hit_distance_m - radius_m
+    contact = hit & (length <= max_length_m)
+    return np.where(contact, length, max_length_m), contact
+
+
+def compression_rate(mount_velocity, up_axis):
+    """Analytic compression rate ``-dL/dt`` [m/s] of rows (N, 3), ground static.
+
+    The spring shortens when the mount moves towards the ground along its up
+    axis: ``v_c = -v_mount . up``.
+    """
+    return -np.einsum("ij,ij->i", mount_velocity, up_axis)
 
 
 def suspension_force(length_m, compression_rate_m_s, in_contact, rest_length_m,

@@ -16,7 +16,7 @@ import numpy as np
 from .aero import AeroParams
 from .assists import TractionControlParams
 from .brakes import BrakeParams
-from .drivetrain import DIFF_CODE, DifferentialParams
+from .drivetrain import DifferentialParams
 from .engine import EngineParams
 from .gearbox import GearboxParams
 from .powertrain import ClutchParams
@@ -195,8 +195,3 @@ class WheelLayout:
         ints = {"vehicle", "axle"}
         return cls(**{k: np.array(val, dtype=np.int64 if k in ints else float)
                       for k, val in cols.items()})
-
-
-def diff_codes(vehicle: VehicleParams) -> list[int]:
-    """Differential type codes per axle (see ``drivetrain.DIFF_CODE``)."""
-    return [DIFF_CODE[a.differential.type] for a in vehicle.axles]

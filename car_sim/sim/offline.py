@@ -14,6 +14,7 @@ import numpy as np
 
 from ..config import config_dir, load_surfaces, load_vehicle, load_yaml
 from ..model.fastmath import cross, row_norm
+from ..model.aero import downforce, drag_force
 from ..model.schema import ConfigError, build
 from ..model.surface import SurfaceTable
 from ..model.vehicle import VehicleParams
@@ -130,9 +131,9 @@ class OfflineSim:
     def _aero(self, cs):
         v = cs.velocity
         speed = row_norm(v)
-        q = self._half_rho * speed * speed
-        drag = -(self._half_rho_cd_a * speed)[:, None] * v
-        down = -(q * self.vs.downforce_area_m2)[:, None] * cs.rotation[:, :, 2]
+        drag = drag_force(v, speed, self._half_rho_cd_a)
+        down = -downforce(speed, self.vs.downforce_area_m2, self.vs.air_density)[:, None] \
+            * cs.rotation[:, :, 2]
         arm = cs.rotation[:, :, 0] * self._aero_x[:, None]
         return drag + down, cross(arm, down)
 

@@ -53,7 +53,7 @@ from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 from ..model.fastmath import cross, row_norm
 from ..model.schema import ConfigError
 from ..model.surface import SurfaceTable
-from ..model.suspension import suspension_force
+from ..model.suspension import compression_rate, spring_length, suspension_force
 from ..model.vehicle import VehicleParams
 from . import roughness
 from .layout import WorldParams
@@ -347,13 +347,9 @@ class BulletWorld:
             point = _floats(map(_POINT, results), n, 3)
             dist = dist + rough_m * roughness.noise(point[:, 0], point[:, 1],
                                                     self.params.roughness_seed)
-        length = dist - self.radius
         sp = self.susp
-        contact = hit & (length <= sp["lmax"])
-        length = np.where(contact, length, sp["lmax"])
-        # Analytic compression rate: mount velocity along the ray (ground static).
-        v_mount = velocity + cross(omega, mount - position)
-        rate = -np.einsum("ij,ij->i", v_mount, up)
+        length, contact = spring_length(hit, dist, self.radius, sp["lmax"])
+        rate = compression_rate(velocity + cross(omega, mount - position), up)
         fz = suspension_force(length, rate, contact, sp["rest"], sp["k"], sp["c"], sp["fmin"],
                               sp["fmax"], sp["lmin"], sp["bsr"], sp["bsk"])
         # Contact point below the mount along the ray; wheel frame on the ground.
