@@ -138,7 +138,6 @@ class VehicleSet:
         self._wheel_ackermann = st["ackermann"][wv]
         self._any_abs = bool(np.any(self.abs_enabled))
         self._any_tcs = bool(np.any(self.tcs_enabled))
-        self._last_output_torque = np.zeros(self.n)
         self._surface_cache = None   # (surface ids, SurfaceArrays) of the last tick
 
     # ------------------------------------------------------------------
@@ -237,14 +236,17 @@ class VehicleSet:
             s.tcs_scale = traction_control_step(
                 s.tcs_scale, max_slip, self.tcs_enabled, self.tcs["slip_threshold"],
                 self.tcs["cut_rate_1_s"], self.tcs["restore_rate_1_s"], self.tcs["min_scale"], dt)
-        self._last_output_torque = out.output_torque_nm
         return drive, brake, reflected
 
     def step_wheels(self, s: VehicleSetState, vx, vy, fz, surface_ids, drive, brake, reflected,
-                    dt) -> TireWheelResult:
-        """Tire forces and wheel spin for one tick; updates the driveshaft speed."""
+                    output_torque_nm, dt) -> TireWheelResult:
+        """Tire forces and wheel spin for one tick; updates the driveshaft speed.
+
+        ``output_torque_nm`` (per vehicle, the gearbox output this tick's drive
+        torques were split from) sets the limited-slip differentials' capacity.
+        """
         L = self.layout
-        out_t = self._last_output_torque
+        out_t = output_torque_nm
         couplings = []
         if self._axle_coupling.n_pairs:
             couplings.append((self._axle_coupling, self._axle_diffs.capacity(out_t)))

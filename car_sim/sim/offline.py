@@ -107,15 +107,26 @@ class OfflineSim:
 
     # -- stepping -----------------------------------------------------------
     def step(self, inputs: DriverInputs):
+        """One tick of the whole pipeline, in the node graph's order."""
+        vs, s, dt = self.vs, self.state, self.dt
+        speed = self.forward_speed(self.cs)
+        controls = vs.step_controls(s, inputs, speed, dt)               # input_mapper
+        out = vs.step_powertrain(s, controls, speed, dt)                # powertrain
+        drive, brake, refl = vs.wheel_torques(s, controls, out,        # drivetrain
+                                              np.abs(speed)[self._wheel_vehicle], dt)
+        wc, res = self.advance(controls.wheel_angle_rad, drive, brake, refl,  # world
+                               out.output_torque_nm)
+        self.last = (controls, out, wc, res)
+        return self.last
+
+    def advance(self, wheel_angle_rad, drive, brake, reflected, output_torque_nm):
+        """The world's part of a tick: rays and suspension, tires and wheel
+        spin from the given torques, forces on the chassis, one physics step."""
         vs, s, dt, w = self.vs, self.state, self.dt, self.world
         cs = self.cs
-        speed = self.forward_speed(cs)
-        controls = vs.step_controls(s, inputs, speed, dt)
-        out = vs.step_powertrain(s, controls, speed, dt)
-        wc = w.cast_rays(cs, controls.wheel_angle_rad)
-        drive, brake, refl = vs.wheel_torques(s, controls, out, np.abs(wc.vx_m_s), dt)
+        wc = w.cast_rays(cs, wheel_angle_rad)
         res = vs.step_wheels(s, wc.vx_m_s, wc.vy_m_s, wc.fz_n, wc.surface_id, drive, brake,
-                             refl, dt)
+                             reflected, output_torque_nm, dt)
         fx = np.where(wc.hit, res.fx_n, 0.0)
         fy = np.where(wc.hit, res.fy_n, 0.0)
         force, torque = self._aero(cs)
@@ -125,8 +136,7 @@ class OfflineSim:
         self.cs = w.chassis_state()
         self.telemetry = Telemetry(fx, fy, wc.fz_n, drive, brake, wc.surface_id, wc.hit,
                                    wc.length_m)
-        self.last = (controls, out, wc, res)
-        return self.last
+        return wc, res
 
     def _aero(self, cs):
         v = cs.velocity

@@ -5,16 +5,17 @@
 std_msgs/Header header
 uint64 tick
 string[] name                        # e.g. front_left
-float32[] fx_n                       # [N] longitudinal force
-float32[] fy_n                       # [N] lateral force
-float32[] fz_n                       # [N] normal load (suspension force)
-float32[] slip_ratio                 # [1] relaxed longitudinal slip
-float32[] slip_angle_rad             # [rad] SAE sign: positive when the contact slides left
-float32[] omega_rad_s                # [rad/s] wheel spin
-float32[] drive_torque_nm            # [N*m]
-float32[] brake_torque_nm            # [N*m]
-float32[] steer_angle_rad            # [rad] +left
-float32[] suspension_length_m        # [m] spring length
+float64[] fx_n                       # [N] longitudinal force
+float64[] fy_n                       # [N] lateral force
+float64[] fz_n                       # [N] normal load (suspension force)
+float64[] slip_ratio                 # [1] relaxed longitudinal slip
+float64[] slip_angle_rad             # [rad] SAE sign: positive when the contact slides left
+float64[] omega_rad_s                # [rad/s] wheel spin
+float64[] drive_torque_nm            # [N*m]
+float64[] brake_torque_nm            # [N*m]
+float64[] steer_angle_rad            # [rad] +left
+float64[] suspension_length_m        # [m] spring length
 bool[] contact
 string[] surface                     # surface name under the wheel
-float32 driveshaft_omega_rad_s       # [rad/s] share-weighted mean driven-wheel speed
+float64 driveshaft_omega_rad_s       # [rad/s] share-weighted mean driven-wheel speed
+float64 speed_m_s                    # [m/s] forward speed of the chassis (base_link x)
