@@ -86,6 +86,7 @@ class TorqueCurves:
         self._offset = np.arange(len(curves))[:, None] * self._span
         self._flat_rpm = (rpm + self._offset).ravel()
         self._flat_nm = nm.ravel()
+        self._raw_rpm = rpm.ravel()
         self._n = n
         self._lo, self._hi = rpm[:, 0].copy(), rpm[:, -1].copy()
         self._row_offset = self._offset[:, 0].copy()
@@ -95,12 +96,18 @@ class TorqueCurves:
     def __call__(self, rpm_values):
         """Torque [N*m] of each engine at its rpm (clamped to the curve ends)."""
         x = clip(rpm_values, self._lo, self._hi)
-        xf = x + self._row_offset
-        j = np.searchsorted(self._flat_rpm, xf, side="right") - 1
+        j = np.searchsorted(self._flat_rpm, x + self._row_offset, side="right") - 1
         j = clip(j, self._row_start, self._row_last)
-        x0, x1 = self._flat_rpm[j], self._flat_rpm[j + 1]
+        # The offset keys only locate the segment; rounding in ``x + offset``
+        # can put x one segment off next to a point, so check against the
+        # unshifted points, and interpolate on those: the result then does
+        # not depend on which other engines share the table.
+        raw = self._raw_rpm
+        j = clip(np.where(x < raw[j], j - 1, j), self._row_start, self._row_last)
+        j = clip(np.where(x >= raw[j + 1], j + 1, j), self._row_start, self._row_last)
+        x0, x1 = raw[j], raw[j + 1]
         y0, y1 = self._flat_nm[j], self._flat_nm[j + 1]
-        return y0 + (y1 - y0) * (xf - x0) / (x1 - x0)
+        return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
 
 
 def friction_torque(rpm, friction_nm, friction_at_limit_nm, rev_limit_rpm):

@@ -1,0 +1,43 @@
+"""Shared pieces of the nodes: QoS profiles, topic names, tick stamps."""
+
+from __future__ import annotations
+
+from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Lockstep messages: reliable, and deep enough that nothing is dropped while
+# a slower node catches up (the world never has more than one tick in flight).
+LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+# Commands from teleop: the latest one matters.
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE)
+# Telemetry: reliable and deep, for recorders.
+TELEMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                           reliability=ReliabilityPolicy.RELIABLE)
+# Latched description (vehicle_info, /tf_static).
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+WHEEL_STATES = "wheel_states"
+CONTROLS = "controls"
+POWERTRAIN_STATE = "powertrain_state"
+WHEEL_TORQUES = "wheel_torques"
+DRIVER_INPUTS = "driver_inputs"
+
+
+def tick_time(tick: int, dt_ns: int) -> Time:
+    """Sim time of a tick, exact in integer nanoseconds."""
+    ns = tick * dt_ns
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def topic(namespace: str, name: str) -> str:
+    ns = namespace.strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+def wheel_names(vehicle) -> list[str]:
+    return [f"{a.name}_{side}" for a in vehicle.axles for side in ("left", "right")]

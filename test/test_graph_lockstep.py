@@ -1,0 +1,45 @@
+"""The node graph in lockstep (SPEC §3): in one process on the
+EventsExecutor, a drive programme gives the same wheel forces and wheel
+speeds, tick for tick and bit for bit, as the offline pipeline stepping the
+same model and world directly -- the proof that every node answers for the
+tick it was asked about and nothing arrives late or twice."""
+
+import numpy as np
+
+from car_sim.drive import ProgrammePlayer, load_drive
+from car_sim.launch import GraphConfig, run_composed
+from car_sim.model.vehicle_set import DriverInputs
+from car_sim.sim.offline import OfflineSim
+
+DRIVE = "launch_brake_slalom"
+
+
+def offline_trace(vehicles, ticks):
+    sim = OfflineSim(vehicles, "proving_ground", spawns=[None] * len(vehicles))
+    player = ProgrammePlayer(load_drive(DRIVE), sim.dt)
+    inp = DriverInputs.neutral(len(vehicles))
+    out = []
+    for k in range(ticks):
+        p = player.at(k)
+        for key in ("throttle", "brake", "clutch", "handbrake", "steer"):
+            getattr(inp, key)[:] = p[key]
+        inp.gear_request[:] = p["gear_request"]
+        inp.shift[:] = p["shift"]
+        sim.step(inp)
+        t = sim.telemetry
+        out.append(np.concatenate([t.fx_n, t.fy_n, t.fz_n, sim.state.wheels.omega_rad_s]))
+    sim.close()
+    return np.array(out)
+
+
+def test_composed_graph_matches_the_offline_pipeline_tick_for_tick():
+    cfg = GraphConfig(vehicles=["skyline_2000gtr", "mx5_nd"], duration_s=4.0, drive=DRIVE,
+                      record_trace=True)
+    result = run_composed(cfg)
+    graph = np.array(result["trace"])
+    assert result["ticks"] == 2000
+    ref = offline_trace(cfg.vehicles, result["ticks"])
+    assert graph.shape == ref.shape
+    assert np.array_equal(graph, ref)
+    # and the programme really drove: wheels spun up, forces were large
+    assert np.abs(ref[:, -8:]).max() > 20.0 and np.abs(ref[:, :8]).max() > 1000.0
