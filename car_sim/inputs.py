@@ -1,0 +1,488 @@
+"""Teleop commands -> driver inputs of one vehicle (SPEC section 3, input_mapper).
+
+The ``input_mapper`` node is a thin wrapper over this module, which imports no
+ROS: it turns
+
+* raw driver inputs (``car_sim_msgs/DriverInputs``) into checked ones
+  (:func:`sanitize_driver_inputs`),
+* a speed set point (``cmd_vel`` linear.x, ``ackermann_cmd`` drive.speed) into
+  pedals and a drive direction (:class:`SpeedController`),
+* a yaw rate (``cmd_vel`` angular.z) or a road-wheel angle (``ackermann_cmd``
+  drive.steering_angle) into the normalised steer input
+  (:func:`steer_from_twist`, :func:`steer_from_angle`),
+* a joystick (``sensor_msgs/Joy`` axes and buttons) into driver inputs
+  (:func:`joy_to_inputs` with a :class:`JoyMapping` preset from
+  ``config/joy/``).
+
+Conventions (REP 103): speeds in m/s along base_link x (forward), yaw rate in
+rad/s positive to the left, steer in [-1, 1] with +1 = full left.  Gear numbers
+as in :mod:`car_sim.model.gearbox`: -1 reverse, 0 neutral, 1..n forward,
+``GEAR_NONE`` = no request.
+
+Nothing non-finite gets through: a NaN or an infinity in a command rejects that
+command (the previous one is kept), and every clamp or rejection is reported as
+a one-line problem string, so the node can log a throttled warning.  Problems
+are returned, never raised; a ``ValueError`` means a programming or
+configuration error (a non-positive wheelbase, say).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import NamedTuple
+
+from .model.gearbox import GEAR_NONE
+from .model.schema import param, require
+from .model.steering import SteeringParams, max_steer_angle
+
+INT8_MAX = 127   # gear_request and shift are int8 on the wire
+
+
+# --- raw driver inputs ---------------------------------------------------------
+
+@dataclass(frozen=True)
+class DriverCommand:
+    """Driver inputs of one vehicle for one tick (scalars; see
+    :class:`car_sim.model.vehicle_set.DriverInputs` for the per-vehicle arrays)."""
+
+    throttle: float = 0.0        # [0, 1] accelerator pedal
+    brake: float = 0.0           # [0, 1] brake pedal
+    clutch: float = 0.0          # [0, 1] clutch pedal, 1 = pressed (disengaged)
+    handbrake: float = 0.0       # [0, 1] handbrake lever
+    steer: float = 0.0           # [-1, 1], +1 = full left
+    gear_request: int = GEAR_NONE
+    shift: int = 0               # -1 down, 0 none, +1 up (one tick per press)
+
+
+_PEDAL_RANGES = (("throttle", 0.0, 1.0), ("brake", 0.0, 1.0), ("clutch", 0.0, 1.0),
+                 ("handbrake", 0.0, 1.0), ("steer", -1.0, 1.0))
+
+
+def _as_float(value) -> float | None:
+    """``float(value)``, or None for anything that is not a finite number."""
+    if isinstance(value, bool):
+        return float(value)
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _fmt(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else repr(value)
+
+
+def sanitize_driver_inputs(throttle, brake, clutch, handbrake, steer, gear_request=GEAR_NONE,
+                           shift=0, *, previous: DriverCommand | None = None,
+                           n_forward_gears: int | None = None
+                           ) -> tuple[DriverCommand, list[str]]:
+    """Check and clamp one set of raw driver inputs.
+
+    Returns ``(command, problems)``.  Pedals are clamped to [0, 1] and steer to
+    [-1, 1].  A non-finite (or non-numeric) value anywhere rejects the whole
+    command: ``previous`` (default: all released, no gear request) is returned
+    with ``shift`` set to 0, so a held shift is never repeated.  A gear request
+    that is not an integer, below -1 (other than ``GEAR_NONE``), or above
+    ``n_forward_gears`` (when given; else above 127) is dropped (``GEAR_NONE``);
+    a ``shift`` beyond +-1 is reduced to its sign.
+    """
+    previous = DriverCommand() if previous is None else previous
+    raw = {"throttle": throttle, "brake": brake, "clutch": clutch, "handbrake": handbrake,
+           "steer": steer, "gear_request": gear_request, "shift": shift}
+    numbers = {k: _as_float(v) for k, v in raw.items()}
+    bad = [k for k, x in numbers.items() if x is None]
+    if bad:
+        shown = ", ".join(f"{k} = {_fmt(raw[k])}" for k in bad)
+        return replace(previous, shift=0), [f"{shown}: not a finite number; command rejected, "
+                                            "previous one kept"]
+    problems = []
+    values = {}
+    for name, lo, hi in _PEDAL_RANGES:
+        x = numbers[name]
+        clamped = min(max(x, lo), hi)
+        if clamped != x:
+            problems.append(f"{name} = {x:g} clamped to {clamped:g} (range [{lo:g}, {hi:g}])")
+        values[name] = clamped
+
+    g = numbers["gear_request"]
+    top = INT8_MAX if n_forward_gears is None else n_forward_gears
+    if g == GEAR_NONE:
+        gear = GEAR_NONE
+    elif g != int(g) or not -1 <= g <= top:
+        problems.append(f"gear_request = {g:g} ignored (expected an integer in [-1, {top}] "
+                        f"or {GEAR_NONE} for none)")
+        gear = GEAR_NONE
+    else:
+        gear = int(g)
+
+    s = numbers["shift"]
+    step = (s > 0) - (s < 0)
+    if s != step:
+        problems.append(f"shift = {s:g} taken as {step:+d} (expected -1, 0 or +1)")
+    return DriverCommand(gear_request=gear, shift=step, **values), problems
+
+
+# --- speed control -------------------------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class SpeedControllerParams:
+    """PI speed control on the pedals.  Defaults suit a ~1100 kg car with
+    ~4-5 kN of drive force in first gear and ~1 g of braking."""
+
+    kp_per_m_s: float = param("1/(m/s)", gt=0.0, default=0.5,
+                              doc="throttle per m/s of speed error")
+    ki_per_m: float = param("1/m", ge=0.0, default=0.1,
+                            doc="throttle per m of integrated speed error")
+    brake_kp_per_m_s: float = param("1/(m/s)", gt=0.0, default=0.25,
+                                    doc="brake pedal per m/s of overspeed beyond the deadband")
+    brake_deadband_m_s: float = param("m/s", ge=0.0, default=0.3,
+                                      doc="overspeed that is left to coasting, not braked")
+    max_throttle: float = param("1", gt=0.0, le=1.0, default=1.0)
+    max_brake: float = param("1", gt=0.0, le=1.0, default=1.0)
+    zero_speed_m_s: float = param("m/s", gt=0.0, default=0.05,
+                                  doc="a target slower than this means stop and hold")
+    stop_speed_m_s: float = param("m/s", gt=0.0, default=0.2,
+                                  doc="slower than this counts as stopped (may change "
+                                      "direction); keep it below the gearbox reverse guard")
+    hold_brake: float = param("1", ge=0.0, le=1.0, default=0.5,
+                              doc="least brake while stopping or holding a stop")
+    forward_gear: int = param(ge=1, le=INT8_MAX, default=1,
+                              doc="gear requested to drive forward (with an automatic "
+                                  "gearbox any forward gear selects D)")
+
+    def __post_init__(self):
+        require(self.zero_speed_m_s <= self.stop_speed_m_s, "zero_speed_m_s",
+                self.zero_speed_m_s, f"at most stop_speed_m_s ({self.stop_speed_m_s:g} m/s)")
+
+
+class SpeedCommand(NamedTuple):
+    throttle: float        # [0, 1]
+    brake: float           # [0, 1]
+    gear_request: int      # forward_gear, -1, or GEAR_NONE before any direction is chosen
+    mode: str              # "drive", "brake", "stopping", "hold" (what the controller does)
+    problems: tuple[str, ...] = ()
+
+
+class SpeedController:
+    """PI controller from a target speed to throttle, brake and a drive direction.
+
+    The speed error is taken along the chosen direction of travel, so the same
+    law drives forward and in reverse.  Throttle comes from the PI term; when
+    the car is faster than the target by more than ``brake_deadband_m_s`` the
+    throttle is cut and the brake applied in proportion to the excess.
+    Anti-windup: the integrator stops while the throttle is saturated (or at 0)
+    in the direction of the error, is bounded to ``[0, max_throttle / ki]``,
+    and is cleared on every stop and direction change.
+
+    A target of the other sign than the current direction first brakes the car
+    to below ``stop_speed_m_s``; only then is the reverse (or forward) gear
+    requested -- the gearbox refuses reverse while rolling forward.  A target
+    within ``zero_speed_m_s`` of zero brakes to a stop and holds it with at
+    least ``hold_brake``.  The gear request is repeated every tick (a level,
+    not an edge), so one that a busy gearbox drops is taken up on the next;
+    with a manual gearbox this holds it in ``forward_gear``: speed control is
+    meant for automatic gearboxes.
+    """
+
+    def __init__(self, params: SpeedControllerParams | None = None):
+        self.params = SpeedControllerParams() if params is None else params
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral_m = 0.0        # integrated speed error along the direction [m]
+        self.direction = 0           # +1 forward, -1 reverse, 0 not chosen yet
+        self.target_m_s = 0.0        # last finite target
+
+    def _gear(self) -> int:
+        if self.direction > 0:
+            return self.params.forward_gear
+        return -1 if self.direction < 0 else GEAR_NONE
+
+    def _stop(self, speed_m_s: float, mode: str, problems=()) -> SpeedCommand:
+        p = self.params
+        self.integral_m = 0.0
+        brake = min(max(p.hold_brake, p.brake_kp_per_m_s * abs(speed_m_s)), p.max_brake)
+        return SpeedCommand(0.0, brake, self._gear(), mode, tuple(problems))
+
+    def step(self, target_m_s: float, speed_m_s: float, dt_s: float) -> SpeedCommand:
+        """One control step.  ``speed_m_s``: measured forward speed (odometry
+        twist linear.x in base_link); ``dt_s``: time since the last step."""
+        p = self.params
+        problems = []
+        dt = _as_float(dt_s)
+        v = _as_float(speed_m_s)
+        target = _as_float(target_m_s)
+        if dt is None or dt <= 0.0:
+            problems.append(f"dt = {_fmt(dt_s)} s: expected a finite time > 0; braking")
+        if v is None:
+            problems.append(f"measured speed = {_fmt(speed_m_s)} m/s: not finite; braking")
+        if problems:
+            return self._stop(0.0 if v is None else v, "hold", problems)
+        if target is None:
+            problems.append(f"target speed = {_fmt(target_m_s)} m/s: not finite; keeping "
+                            f"{self.target_m_s:g} m/s")
+            target = self.target_m_s
+        self.target_m_s = target
+
+        want = 0 if abs(target) < p.zero_speed_m_s else (1 if target > 0 else -1)
+        if want == 0:
+            moving = abs(v) >= p.stop_speed_m_s
+            return self._stop(v, "stopping" if moving else "hold", problems)
+        if want != self.direction:
+            if abs(v) >= p.stop_speed_m_s and (v > 0) != (want > 0):
+                return self._stop(v, "stopping", problems)   # brake first, then change
+            self.direction = want
+            self.integral_m = 0.0
+
+        error = want * (target - v)   # > 0: too slow in the direction of travel
+        if error < -p.brake_deadband_m_s:
+            brake = min(p.brake_kp_per_m_s * (-error - p.brake_deadband_m_s), p.max_brake)
+            # Decay the integrator rather than keep a throttle memory while braking.
+            self.integral_m = max(self.integral_m + error * dt, 0.0)
+            return SpeedCommand(0.0, brake, self._gear(), "brake", tuple(problems))
+
+        u = p.kp_per_m_s * error + p.ki_per_m * self.integral_m
+        saturated_high = u >= p.max_throttle and error > 0
+        saturated_low = u <= 0.0 and error < 0
+        if not (saturated_high or saturated_low):
+            self.integral_m += error * dt
+        if p.ki_per_m > 0:
+            self.integral_m = min(max(self.integral_m, 0.0), p.max_throttle / p.ki_per_m)
+        u = p.kp_per_m_s * error + p.ki_per_m * self.integral_m
+        throttle = min(max(u, 0.0), p.max_throttle)
+        return SpeedCommand(throttle, 0.0, self._gear(), "drive", tuple(problems))
+
+
+# --- steering ------------------------------------------------------------------
+
+def _check_positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} = {value!r}: expected a finite number > 0")
+
+
+def max_steer_angle_rad(params: SteeringParams, speed_m_s: float) -> float:
+    """The model's speed-dependent steering limit [rad] at ``speed_m_s``: the
+    angle that steer = +-1 asks for (:func:`car_sim.model.steering.max_steer_angle`)."""
+    return float(max_steer_angle(speed_m_s, params.max_angle_low_speed_rad,
+                                 params.max_angle_high_speed_rad, params.low_speed_m_s,
+                                 params.high_speed_m_s))
+
+
+def _normalise(angle_rad: float, max_angle_rad: float, what: str) -> tuple[float, list[str]]:
+    steer = angle_rad / max_angle_rad
+    if abs(steer) > 1.0:
+        clamped = math.copysign(1.0, steer)
+        return clamped, [f"{what} needs a steering angle of {angle_rad:.4g} rad, beyond the "
+                         f"limit {max_angle_rad:.4g} rad; steer clamped to {clamped:+g}"]
+    return steer, []
+
+
+def steer_from_angle(angle_rad: float, max_angle_rad: float, *, previous: float = 0.0
+                     ) -> tuple[float, list[str]]:
+    """Steer input for a road-wheel angle (AckermannDrive.steering_angle,
+    +left) under the current limit ``max_angle_rad``.
+
+    Returns ``(steer, problems)``; a non-finite angle keeps ``previous``.
+    """
+    _check_positive("max_angle_rad", max_angle_rad)
+    angle = _as_float(angle_rad)
+    if angle is None:
+        return previous, [f"steering angle = {_fmt(angle_rad)} rad: not finite; "
+                          "previous steer kept"]
+    return _normalise(angle, max_angle_rad, "the commanded angle")
+
+
+def steer_from_twist(speed_m_s: float, yaw_rate_rad_s: float, wheelbase_m: float,
+                     max_angle_rad: float, *, min_speed_m_s: float = 0.1,
+                     previous: float = 0.0) -> tuple[float, list[str]]:
+    """Steer input for a twist (cmd_vel linear.x, angular.z) by kinematic
+    bicycle geometry: yaw rate = v tan(delta) / L, so ``delta = atan(L w / v)``
+    (the angle of a virtual wheel at the centre of the front axle), divided by
+    the current limit ``max_angle_rad`` and clamped to [-1, 1].
+
+    The formula holds in reverse too (v < 0: a left yaw rate needs a right
+    steer).  Below ``min_speed_m_s`` the speed is taken as +-``min_speed_m_s``
+    (forward at exactly 0), which keeps the steer continuous and turns a
+    rotation asked of a (nearly) standing car into nearly full lock toward the
+    sign of the yaw rate -- a car cannot turn on the spot.
+
+    Returns ``(steer, problems)``; a non-finite input keeps ``previous``.
+    """
+    _check_positive("wheelbase_m", wheelbase_m)
+    _check_positive("max_angle_rad", max_angle_rad)
+    _check_positive("min_speed_m_s", min_speed_m_s)
+    v = _as_float(speed_m_s)
+    w = _as_float(yaw_rate_rad_s)
+    if v is None or w is None:
+        return previous, [f"twist speed = {_fmt(speed_m_s)} m/s, yaw rate = "
+                          f"{_fmt(yaw_rate_rad_s)} rad/s: not finite; previous steer kept"]
+    if abs(v) < min_speed_m_s:
+        v = -min_speed_m_s if v < 0 else min_speed_m_s
+    delta = math.atan(wheelbase_m * w / v)
+    return _normalise(delta, max_angle_rad,
+                      f"yaw rate {w:.4g} rad/s at {speed_m_s:.4g} m/s")
+
+
+# --- joystick ------------------------------------------------------------------
+
+NO_INDEX = -1   # an axis or button index that is not used
+
+
+@dataclass(frozen=True, kw_only=True)
+class JoyMapping:
+    """Which ``sensor_msgs/Joy`` axis or button drives which input.
+
+    Defaults: an Xbox pad under the Linux ``joy`` driver (ROS ``joy_node``):
+    axes 0 left stick X (+1 = pushed left), 2 left trigger, 5 right trigger;
+    buttons 0 A, 1 B, 2 X.  A pedal axis is read as
+    ``(value - rest) / (pressed - rest)``: Xbox triggers rest at +1.0 and read
+    -1.0 fully pressed.  Indices are 0-based; -1 leaves an input unused.
+    """
+
+    steer_axis: int = param(ge=NO_INDEX, default=0, doc="+1 = full left")
+    steer_invert: bool = param(default=False, doc="for a device whose axis is +1 to the right")
+    steer_deadzone: float = param("1", ge=0.0, lt=1.0, default=0.05)
+    throttle_axis: int = param(ge=NO_INDEX, default=5)
+    throttle_rest: float = param("1", ge=-1.0, le=1.0, default=1.0)
+    throttle_pressed: float = param("1", ge=-1.0, le=1.0, default=-1.0)
+    brake_axis: int = param(ge=NO_INDEX, default=2)
+    brake_rest: float = param("1", ge=-1.0, le=1.0, default=1.0)
+    brake_pressed: float = param("1", ge=-1.0, le=1.0, default=-1.0)
+    clutch_axis: int = param(ge=NO_INDEX, default=NO_INDEX)
+    clutch_rest: float = param("1", ge=-1.0, le=1.0, default=1.0)
+    clutch_pressed: float = param("1", ge=-1.0, le=1.0, default=-1.0)
+    pedal_deadzone: float = param("1", ge=0.0, lt=1.0, default=0.05,
+                                  doc="of pedal travel, at the released end")
+    trigger_released_until_moved: bool = param(
+        default=True, doc="the joy driver reports 0.0 for an axis it has not yet seen move, "
+                          "which would read as half pedal on a trigger resting at +1")
+    handbrake_button: int = param(ge=NO_INDEX, default=2, doc="held = full handbrake")
+    shift_up_button: int = param(ge=NO_INDEX, default=0, doc="one shift per press")
+    shift_down_button: int = param(ge=NO_INDEX, default=1, doc="one shift per press")
+
+    def __post_init__(self):
+        for pedal in ("throttle", "brake", "clutch"):
+            rest = getattr(self, f"{pedal}_rest")
+            pressed = getattr(self, f"{pedal}_pressed")
+            require(rest != pressed, f"{pedal}_pressed", pressed,
+                    f"a value other than {pedal}_rest ({rest:g})")
+        buttons = [(n, getattr(self, n)) for n in
+                   ("handbrake_button", "shift_up_button", "shift_down_button")]
+        for i, (name, index) in enumerate(buttons):
+            for other, other_index in buttons[:i]:
+                require(index == NO_INDEX or index != other_index, name, index,
+                        f"a button other than {other}'s")
+
+
+@dataclass(frozen=True)
+class JoyState:
+    """What :func:`joy_to_inputs` remembers between Joy messages."""
+
+    buttons: tuple[int, ...] = ()          # last buttons (for edge detection)
+    axes_moved: frozenset[int] = frozenset()   # pedal axes seen at a value other than 0.0
+    command: DriverCommand = DriverCommand()   # last accepted command
+
+
+def _deadzone(x: float, zone: float) -> float:
+    """0 within ``zone`` of 0, then linear so that +-1 stays +-1 (no jump)."""
+    if abs(x) <= zone:
+        return 0.0
+    return math.copysign((abs(x) - zone) / (1.0 - zone), x)
+
+
+def joy_to_inputs(axes: Sequence[float], buttons: Sequence[int],
+                  mapping: JoyMapping | None = None, previous: JoyState | None = None, *,
+                  n_forward_gears: int | None = None
+                  ) -> tuple[DriverCommand, JoyState, list[str]]:
+    """Driver inputs from one Joy message.
+
+    Returns ``(command, state, problems)``; pass ``state`` back as ``previous``
+    with the next message.  A shift button shifts once per press (on the
+    message where it goes from released to pressed; with no previous message
+    every button counts as released).  Axis values are clipped to their pedal
+    or steer range without a warning (a pad's calibration may overshoot);
+    a missing axis or button reads as released and is reported; a non-finite
+    axis rejects the message (the previous command is kept).  No gear
+    request is made: gears change by shifting.
+    """
+    m = JoyMapping() if mapping is None else mapping
+    prev = JoyState() if previous is None else previous
+    problems: list[str] = []
+    moved = set(prev.axes_moved)
+
+    def axis(index: int, name: str) -> float | None:
+        if index == NO_INDEX:
+            return None
+        if index >= len(axes):
+            problems.append(f"{name} axis {index} missing (the message has {len(axes)} axes); "
+                            "read as released")
+            return None
+        return axes[index]
+
+    def pedal(index: int, rest: float, pressed: float, name: str) -> float:
+        value = axis(index, name)
+        if value is None:
+            return 0.0
+        x = _as_float(value)
+        if x is None:
+            return value   # rejected by sanitize_driver_inputs below
+        if x != 0.0:
+            moved.add(index)
+        if m.trigger_released_until_moved and index not in moved:
+            return 0.0
+        travel = min(max((x - rest) / (pressed - rest), 0.0), 1.0)
+        return _deadzone(travel, m.pedal_deadzone)
+
+    def button(index: int, values: Sequence[int], name: str, report: bool) -> bool:
+        if index == NO_INDEX:
+            return False
+        if index >= len(values):
+            if report:
+                problems.append(f"{name} button {index} missing (the message has "
+                                f"{len(values)} buttons); read as released")
+            return False
+        return bool(values[index])
+
+    throttle = pedal(m.throttle_axis, m.throttle_rest, m.throttle_pressed, "throttle")
+    brake = pedal(m.brake_axis, m.brake_rest, m.brake_pressed, "brake")
+    clutch = pedal(m.clutch_axis, m.clutch_rest, m.clutch_pressed, "clutch")
+    steer_raw = axis(m.steer_axis, "steer")
+    steer = 0.0
+    if steer_raw is not None:
+        s = _as_float(steer_raw)
+        if s is None:
+            steer = steer_raw
+        else:
+            s = -s if m.steer_invert else s
+            steer = _deadzone(min(max(s, -1.0), 1.0), m.steer_deadzone)
+
+    def pressed_now(index: int, name: str) -> bool:
+        now = button(index, buttons, name, report=True)
+        return now and not button(index, prev.buttons, name, report=False)
+
+    shift = int(pressed_now(m.shift_up_button, "shift up")) \
+        - int(pressed_now(m.shift_down_button, "shift down"))
+    handbrake = 1.0 if button(m.handbrake_button, buttons, "handbrake", report=True) else 0.0
+
+    command, more = sanitize_driver_inputs(throttle, brake, clutch, handbrake, steer,
+                                           GEAR_NONE, shift, previous=prev.command,
+                                           n_forward_gears=n_forward_gears)
+    problems += more
+    state = JoyState(tuple(int(b) for b in buttons), frozenset(moved), command)
+    return command, state, problems
+
+
+def load_joy_mapping(name_or_path: str | Path = "xbox") -> JoyMapping:
+    """A joystick preset by name (``config/joy/<name>.yaml``) or path, checked
+    strictly: an unknown key, a wrong type or an out-of-range value is a
+    :class:`car_sim.model.schema.ConfigError` naming the file and the key."""
+    # Imported here so the mapping code above needs no YAML parser.
+    from .config import _resolve, load_yaml
+    from .model.schema import build
+
+    path = _resolve("joy", str(name_or_path))
+    return build(JoyMapping, load_yaml(path), source=str(path))
