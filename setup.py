@@ -42,6 +42,10 @@ setup(
     entry_points={
         'console_scripts': [
             'car-sim = car_sim.cli:main',
+            'world = car_sim.nodes.world:main',
+            'input_mapper = car_sim.nodes.vehicle_nodes:main_input_mapper',
+            'powertrain = car_sim.nodes.vehicle_nodes:main_powertrain',
+            'drivetrain = car_sim.nodes.vehicle_nodes:main_drivetrain',
         ],
     },
 )

@@ -83,6 +83,32 @@ def _cmd_tour(args) -> int:
     return 0
 
 
+def _cmd_run(args) -> int:
+    import os
+    import time
+
+    from .launch import GraphConfig, run_composed, run_processes
+
+    if args.duration is None or args.duration <= 0:
+        raise ConfigError("--duration", "", args.duration,
+                          "a simulated duration > 0 s (running forever comes with teleop)")
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    cfg = GraphConfig(vehicles=args.vehicle or ["skyline_2000gtr"], world=args.world,
+                      rate_hz=args.rate_hz, duration_s=args.duration, drive=args.drive or "")
+    t0 = time.monotonic()
+    if args.mode == "composed":
+        r = run_composed(cfg)
+        print(f"{r['ticks']} ticks ({args.duration:g} s simulated) in {r['wall_s']:.2f} s wall: "
+              f"{args.duration / r['wall_s']:.2f}x real time (composed)")
+    else:
+        r = run_processes(cfg)
+        if r["returncode"] != 0:
+            return r["returncode"]
+        print(f"{args.duration:g} s simulated in {time.monotonic() - t0:.2f} s wall, start-up "
+              "included (processes)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="car-sim",
@@ -121,6 +147,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", default="skyline_2000gtr")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("run", help="run the ROS 2 node graph in lockstep")
+    p.add_argument("--mode", choices=["composed", "processes"], default="composed")
+    p.add_argument("--vehicle", action="append", help="preset (repeat for more cars)")
+    p.add_argument("--world", default="proving_ground")
+    p.add_argument("--drive", default=None, help="drive programme (config/drives name or path)")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    p.add_argument("--rate-hz", type=float, default=500.0)
+    p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("tour", help="drive a preset through the proving-ground programme "
                        "offline and print the result table")

@@ -56,24 +56,13 @@ def build_graph(cfg: GraphConfig, context):
     return world, nodes
 
 
-def _matched(world) -> bool:
-    """Every vehicle's wheel_states has its 3 subscribers and its two answer
-    topics have a publisher each."""
-    for pub in world.state_pubs:
-        if pub.get_subscription_count() < 3:
-            return False
-    for sub in world.subscriptions:
-        if sub.topic_name.endswith(("/controls", "/wheel_torques")) and \
-                sub.get_publisher_count() < 1:
-            return False
-    return True
-
-
 def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0):
     """Run the graph in this process until ``duration_s`` of sim time.
     Returns the world node's trace (if recorded) and the wall time."""
     import rclpy
     from rclpy.experimental import EventsExecutor
+
+    from .nodes.world import endpoints_matched
 
     if cfg.duration_s <= 0:
         raise ConfigError("run", "duration_s", cfg.duration_s, "> 0 s for a composed run")
@@ -85,7 +74,7 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0):
         executor.add_node(n)
     try:
         t0 = time.monotonic()
-        while not _matched(world):
+        while not endpoints_matched(world):
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() - t0 > discovery_timeout_s:
                 raise RuntimeError("the graph's endpoints did not match within "
@@ -102,3 +91,79 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0):
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+NODE_MODULES = {
+    "world": ("car_sim.nodes.world", "main"),
+    "input_mapper": ("car_sim.nodes.vehicle_nodes", "main_input_mapper"),
+    "powertrain": ("car_sim.nodes.vehicle_nodes", "main_powertrain"),
+    "drivetrain": ("car_sim.nodes.vehicle_nodes", "main_drivetrain"),
+}
+
+
+def _ros_param(name, value):
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, (list, tuple)):
+        text = "[" + ",".join(f"'{x}'" for x in value) + "]"
+    elif isinstance(value, str):
+        text = f"'{value}'"
+    else:
+        text = repr(value)
+    return ["-p", f"{name}:={text}"]
+
+
+def process_commands(cfg: GraphConfig, trace_file: str = ""):
+    """(name, argv) of every process of the graph: the world, then each
+    vehicle's three nodes in its namespace."""
+    import sys
+
+    def cmd(node, ns, params):
+        module, func = NODE_MODULES[node]
+        argv = [sys.executable, "-c", f"import {module} as m; m.{func}()", "--ros-args"]
+        if ns:
+            argv += ["-r", f"__ns:=/{ns}"]
+        for k, v in params.items():
+            argv += _ros_param(k, v)
+        return argv
+
+    out = [("world", cmd("world", "", dict(
+        vehicles=list(cfg.vehicles), namespaces=cfg.namespaces,
+        spawns=[s or "" for s in (cfg.spawns or [""] * len(cfg.vehicles))], world=cfg.world,
+        rate_hz=float(cfg.rate_hz), duration_s=float(cfg.duration_s),
+        answer_timeout_s=float(cfg.answer_timeout_s), trace_file=trace_file)))]
+    for preset, ns in zip(cfg.vehicles, cfg.namespaces):
+        common = dict(vehicle=preset, rate_hz=float(cfg.rate_hz), use_sim_time=True)
+        out.append((f"{ns or ''}/input_mapper", cmd("input_mapper", ns,
+                                                    dict(drive=cfg.drive, **common))))
+        out.append((f"{ns or ''}/powertrain", cmd("powertrain", ns, common)))
+        out.append((f"{ns or ''}/drivetrain", cmd("drivetrain", ns, common)))
+    return out
+
+
+def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 600.0):
+    """One process per node; returns when the world has run ``duration_s``
+    (the others are then stopped with SIGINT, SIGKILL after 5 s)."""
+    import signal
+    import subprocess
+
+    procs = []
+    try:
+        for name, argv in process_commands(cfg, trace_file):
+            procs.append((name, subprocess.Popen(argv)))
+        world = procs[0][1]
+        t0 = time.monotonic()
+        rc = world.wait(timeout=timeout_s)
+        wall = time.monotonic() - t0
+        return {"returncode": rc, "wall_s": wall}
+    finally:
+        for _, p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 5.0
+        for _, p in procs:
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()

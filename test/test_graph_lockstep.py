@@ -43,3 +43,21 @@ def test_composed_graph_matches_the_offline_pipeline_tick_for_tick():
     assert np.array_equal(graph, ref)
     # and the programme really drove: wheels spun up, forces were large
     assert np.abs(ref[:, -8:]).max() > 20.0 and np.abs(ref[:, :8]).max() > 1000.0
+
+
+def test_one_process_per_node_gives_the_same_telemetry_as_composed(tmp_path):
+    """The same programme with one process per node (the world and three
+    nodes per car: 7 processes here) and composed in one process: identical
+    wheel forces and speeds tick for tick -- placement does not change the
+    numbers (SPEC §3)."""
+    from car_sim.launch import run_processes
+
+    cfg = GraphConfig(vehicles=["skyline_2000gtr", "mx5_nd"], duration_s=2.0, drive=DRIVE)
+    trace_file = tmp_path / "trace.npy"
+    result = run_processes(cfg, trace_file=str(trace_file), timeout_s=300.0)
+    assert result["returncode"] == 0
+    processes = np.load(trace_file)
+    cfg.record_trace = True
+    composed = np.array(run_composed(cfg)["trace"])
+    assert processes.shape == composed.shape == (1000, 32)
+    assert np.array_equal(processes, composed)

@@ -218,3 +218,40 @@ class DrivetrainNode(_VehicleNode):
         m.output_torque_nm = p.output_torque_nm
         m.throttle_scale = float(self.state.tcs_scale[0])
         self.pub.publish(m)
+
+
+def _spin(node_cls, args=None):
+    """Run one node in its own process until shutdown (Ctrl-C, SIGTERM)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_cls()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"car-sim: error: {exc}", flush=True)
+        raise SystemExit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main_input_mapper(args=None):
+    _spin(InputMapperNode, args)
+
+
+def main_powertrain(args=None):
+    _spin(PowertrainNode, args)
+
+
+def main_drivetrain(args=None):
+    _spin(DrivetrainNode, args)

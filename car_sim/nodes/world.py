@@ -39,6 +39,7 @@ class WorldNode(Node):
         self.declare_parameter("answer_timeout_s", 2.0, d(description="wall time to wait [s]"))
         self.declare_parameter("duration_s", 0.0, d(description="stop after this sim time (0 = run)"))
         self.declare_parameter("record", False, d(description="keep per-tick telemetry in memory"))
+        self.declare_parameter("trace_file", "", d(description="save that telemetry (.npy) at the end"))
         g = lambda name: self.get_parameter(name).value  # noqa: E731
         presets, names = list(g("vehicles")), list(g("namespaces"))
         if len(names) != len(presets):
@@ -51,7 +52,8 @@ class WorldNode(Node):
         self.dt_ns = int(round(1e9 / float(g("rate_hz"))))
         self.timeout_s = float(g("answer_timeout_s"))
         self.duration_s = float(g("duration_s"))
-        self.record = bool(g("record"))
+        self.trace_file = str(g("trace_file"))
+        self.record = bool(g("record")) or bool(self.trace_file)
         self.trace = []
         self.tick = 0
         self.done = False
@@ -193,3 +195,49 @@ class WorldNode(Node):
     def destroy_node(self):
         self.sim.close()
         super().destroy_node()
+
+
+def endpoints_matched(world: WorldNode) -> bool:
+    """Every vehicle's wheel_states has its 3 subscribers (input mapper,
+    powertrain, drivetrain) and both answer topics have a publisher."""
+    if any(pub.get_subscription_count() < 3 for pub in world.state_pubs):
+        return False
+    return all(sub.get_publisher_count() >= 1 for sub in world.subscriptions
+               if sub.topic_name.endswith(("/" + common.CONTROLS, "/" + common.WHEEL_TORQUES)))
+
+
+def main(args=None):
+    """The world in its own process: wait for the graph, tick until
+    ``duration_s`` (or Ctrl-C), save the trace if asked."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    from ..model.schema import ConfigError
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = WorldNode()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        t0 = time.monotonic()
+        while not endpoints_matched(node):
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - t0 > 30.0:
+                node.get_logger().error("the graph's endpoints did not match within 30 s")
+                raise SystemExit(1)
+        node.start()
+        while not node.done:
+            executor.spin_once(timeout_sec=0.1)
+        if node.trace_file:
+            np.save(node.trace_file, np.array(node.trace))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"car-sim: error: {exc}", flush=True)
+        raise SystemExit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
