@@ -106,7 +106,8 @@ def load_yaml(path: Path):
         loader.dispose()
 
 
-def _resolve(kind: str, name_or_path: str) -> Path:
+def resolve_preset(kind: str, name_or_path: str) -> Path:
+    """The file of a preset: a path as given, or ``config/<kind>/<name>.yaml``."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
         if not p.is_file():
@@ -126,7 +127,7 @@ def vehicle_names() -> list[str]:
 
 
 def load_vehicle(name_or_path: str) -> VehicleParams:
-    path = _resolve("vehicles", name_or_path)
+    path = resolve_preset("vehicles", name_or_path)
     return build(VehicleParams, load_yaml(path), source=str(path))
 
 

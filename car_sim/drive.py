@@ -10,13 +10,11 @@ same whatever the CPU load.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Optional
 
 from .model.gearbox import GEAR_NONE
-from .model.schema import ConfigError, build, param, require
+from .model.schema import build, param, require
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -81,17 +79,7 @@ class ProgrammePlayer:
 
 
 def load_drive(name_or_path: str) -> DriveProgramme:
-    from .config import config_dir, load_yaml
+    from .config import load_yaml, resolve_preset
 
-    p = Path(name_or_path)
-    if p.suffix not in (".yaml", ".yml"):
-        p = config_dir() / "drives" / f"{name_or_path}.yaml"
-    if not p.is_file():
-        known = sorted(x.stem for x in (config_dir() / "drives").glob("*.yaml"))
-        raise ConfigError("drives", "", name_or_path,
-                          f"a drive programme ({', '.join(known)}) or a YAML path")
-    prog = build(DriveProgramme, load_yaml(p), source=str(p))
-    for i, s in enumerate(prog.steps):
-        if not math.isfinite(s.t_s):
-            raise ConfigError(str(p), f"steps[{i}].t_s", s.t_s, "a finite time")
-    return prog
+    path = resolve_preset("drives", name_or_path)
+    return build(DriveProgramme, load_yaml(path), source=str(path))

@@ -481,8 +481,8 @@ def load_joy_mapping(name_or_path: str | Path = "xbox") -> JoyMapping:
     strictly: an unknown key, a wrong type or an out-of-range value is a
     :class:`car_sim.model.schema.ConfigError` naming the file and the key."""
     # Imported here so the mapping code above needs no YAML parser.
-    from .config import _resolve, load_yaml
+    from .config import load_yaml, resolve_preset
     from .model.schema import build
 
-    path = _resolve("joy", str(name_or_path))
+    path = resolve_preset("joy", str(name_or_path))
     return build(JoyMapping, load_yaml(path), source=str(path))

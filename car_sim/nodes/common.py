@@ -41,3 +41,37 @@ def topic(namespace: str, name: str) -> str:
 
 def wheel_names(vehicle) -> list[str]:
     return [f"{a.name}_{side}" for a in vehicle.axles for side in ("left", "right")]
+
+
+def run_in_process(make_node, body=None, args=None):
+    """Run one node in this process until shutdown (Ctrl-C, SIGTERM) or until
+    ``body(executor, node)`` returns; Jazzy's clean-exit pattern, no stack
+    trace on Ctrl-C, a refused parameter as one line and exit code 2."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    from ..model.schema import ConfigError
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        if body is not None:
+            body(executor, node)
+        else:
+            # spin_once in a loop: EventsExecutor.spin() did not dispatch
+            # callbacks for a lone node in a process here.
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"car-sim: error: {exc}", flush=True)
+        raise SystemExit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

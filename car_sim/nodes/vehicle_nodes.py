@@ -220,38 +220,13 @@ class DrivetrainNode(_VehicleNode):
         self.pub.publish(m)
 
 
-def _spin(node_cls, args=None):
-    """Run one node in its own process until shutdown (Ctrl-C, SIGTERM)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = node_cls()
-        executor = EventsExecutor()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"car-sim: error: {exc}", flush=True)
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-
-
 def main_input_mapper(args=None):
-    _spin(InputMapperNode, args)
+    common.run_in_process(InputMapperNode, args=args)
 
 
 def main_powertrain(args=None):
-    _spin(PowertrainNode, args)
+    common.run_in_process(PowertrainNode, args=args)
 
 
 def main_drivetrain(args=None):
-    _spin(DrivetrainNode, args)
+    common.run_in_process(DrivetrainNode, args=args)

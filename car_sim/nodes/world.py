@@ -209,18 +209,8 @@ def endpoints_matched(world: WorldNode) -> bool:
 def main(args=None):
     """The world in its own process: wait for the graph, tick until
     ``duration_s`` (or Ctrl-C), save the trace if asked."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
 
-    from ..model.schema import ConfigError
-
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = WorldNode()
-        executor = EventsExecutor()
-        executor.add_node(node)
+    def body(executor, node):
         t0 = time.monotonic()
         while not endpoints_matched(node):
             executor.spin_once(timeout_sec=0.05)
@@ -232,12 +222,5 @@ def main(args=None):
             executor.spin_once(timeout_sec=0.1)
         if node.trace_file:
             np.save(node.trace_file, np.array(node.trace))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"car-sim: error: {exc}", flush=True)
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+
+    common.run_in_process(WorldNode, body, args)

@@ -8,11 +8,10 @@ directly, in the same order the node graph uses each tick.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ..config import config_dir, load_surfaces, load_vehicle, load_yaml
+from ..config import load_surfaces, load_vehicle, load_yaml, resolve_preset
 from ..model.fastmath import cross, row_norm
 from ..model.aero import downforce, drag_force
 from ..model.schema import ConfigError, build
@@ -23,14 +22,8 @@ from ..world.layout import WorldParams
 
 
 def load_world(name_or_path: str) -> WorldParams:
-    p = Path(name_or_path)
-    if p.suffix not in (".yaml", ".yml"):
-        p = config_dir() / "worlds" / f"{name_or_path}.yaml"
-        if not p.is_file():
-            known = sorted(x.stem for x in (config_dir() / "worlds").glob("*.yaml"))
-            raise ConfigError("worlds", "", name_or_path,
-                              f"a world name ({', '.join(known)}) or a YAML path")
-    return build(WorldParams, load_yaml(p), source=str(p))
+    path = resolve_preset("worlds", name_or_path)
+    return build(WorldParams, load_yaml(path), source=str(path))
 
 
 @dataclass
