@@ -14,6 +14,10 @@ from .model.schema import ConfigError
 
 EXIT_USAGE = 2
 
+# Modules that add their own subcommands (``register(subparsers)``); each
+# must import nothing heavy (rclpy, pybullet) at module level.
+PLUGIN_MODULES: tuple[str, ...] = ()
+
 
 def _cmd_check_vehicle(args) -> int:
     from .config import load_surfaces, load_vehicle
@@ -163,6 +167,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate-hz", type=float, default=500.0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_tour)
+
+    # subcommands that live with their feature: each module's
+    # ``register(sub)`` adds its parser(s)
+    import importlib
+    for module in PLUGIN_MODULES:
+        importlib.import_module(module).register(sub)
     return parser
 
 
