@@ -56,9 +56,15 @@ def build_graph(cfg: GraphConfig, context):
     return world, nodes
 
 
-def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0):
+def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_nodes=None,
+                 on_tick=None):
     """Run the graph in this process until ``duration_s`` of sim time.
-    Returns the world node's trace (if recorded) and the wall time."""
+    Returns the world node's trace (if recorded) and the wall time.
+
+    ``extra_nodes(context) -> list[Node]`` adds nodes of the caller (a test
+    probe, a publisher of commands, a recorder) to the same executor; they
+    are spun from before the first tick and destroyed at the end.
+    ``on_tick(world)`` is called after every ``spin_once`` while ticking."""
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -69,6 +75,8 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0):
     context = rclpy.Context()
     rclpy.init(context=context)
     world, nodes = build_graph(cfg, context)
+    if extra_nodes is not None:
+        nodes += list(extra_nodes(context))
     executor = EventsExecutor(context=context)
     for n in nodes:
         executor.add_node(n)
@@ -83,6 +91,8 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0):
         world.start()
         while not world.done:
             executor.spin_once(timeout_sec=0.1)
+            if on_tick is not None:
+                on_tick(world)
         wall = time.monotonic() - wall0
         return {"trace": world.trace, "wall_s": wall, "ticks": world.tick,
                 "telemetry": world.sim.telemetry}
