@@ -16,7 +16,7 @@ EXIT_USAGE = 2
 
 # Modules that add their own subcommands (``register(subparsers)``); each
 # must import nothing heavy (rclpy, pybullet) at module level.
-PLUGIN_MODULES: tuple[str, ...] = ()
+PLUGIN_MODULES: tuple[str, ...] = ("car_sim.teleop",)
 
 
 def _cmd_check_vehicle(args) -> int:
@@ -65,17 +65,28 @@ def _cmd_scenario(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    if args.mode != "offline":
-        raise ConfigError("--mode", "", args.mode,
-                          "offline (the ROS graph modes come with the node graph)")
+    if args.mode not in ("offline", "composed", "processes"):
+        raise ConfigError("--mode", "", args.mode, "offline, composed or processes")
     if args.cars < 1 or args.cars > 1000:
         raise ConfigError("--cars", "", args.cars, "an integer in [1, 1000]")
     if not (0.0 < args.seconds <= 3600.0):
         raise ConfigError("--seconds", "", args.seconds, "a duration in (0, 3600] s")
-    from .sim.bench import format_bench, offline_bench
+    if args.profile and args.mode == "processes":
+        raise ConfigError("--profile", "", "processes", "offline or composed mode")
+    from .sim import bench
 
-    result = offline_bench(args.cars, args.seconds, rate_hz=args.rate_hz, vehicle=args.vehicle)
-    print(json.dumps(result, indent=2) if args.json else format_bench(result))
+    if args.mode == "offline":
+        result = bench.offline_bench(args.cars, args.seconds, rate_hz=args.rate_hz,
+                                     vehicle=args.vehicle)
+        text = bench.format_bench
+    else:
+        from .launch import network_environment
+        network_environment(args.domain_id)
+        result = bench.graph_bench(args.mode, args.cars, args.seconds, rate_hz=args.rate_hz,
+                                   vehicle=args.vehicle, profile=args.profile,
+                                   record_dir=args.record)
+        text = bench.format_graph_bench
+    print(json.dumps(result, indent=2) if args.json else text(result))
     return 0
 
 
@@ -87,29 +98,77 @@ def _cmd_tour(args) -> int:
     return 0
 
 
+def _graph_config(args):
+    from .drive import load_drive
+    from .launch import GraphConfig
+
+    duration = args.duration
+    if duration is not None and not (0.0 < duration <= 86400.0):
+        raise ConfigError("--duration", "", duration, "a simulated duration in (0, 86400] s")
+    if args.drive:
+        programme = load_drive(args.drive)   # refused here with one line if invalid
+        if duration is None:
+            duration = programme.duration_s
+    if not (10.0 <= args.rate_hz <= 10000.0):
+        raise ConfigError("--rate-hz", "", args.rate_hz, "a rate in [10, 10000] Hz")
+    if args.record:
+        import os
+        if os.path.exists(args.record) and not args.overwrite:
+            raise ConfigError("--record", "", args.record,
+                              "a path that does not exist yet (or add --overwrite)")
+    return GraphConfig(vehicles=args.vehicle or ["skyline_2000gtr"], world=args.world,
+                       rate_hz=args.rate_hz, duration_s=duration or 0.0,
+                       drive=args.drive or "", record_dir=args.record or "",
+                       record_overwrite=args.overwrite, gui=args.gui,
+                       joy_device=args.joy_device if args.teleop == "joy" else "")
+
+
 def _cmd_run(args) -> int:
-    import os
     import time
 
-    from .launch import GraphConfig, run_composed, run_processes
+    from .launch import network_environment, run_composed, run_processes
 
-    if args.duration is None or args.duration <= 0:
-        raise ConfigError("--duration", "", args.duration,
-                          "a simulated duration > 0 s (running forever comes with teleop)")
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    cfg = GraphConfig(vehicles=args.vehicle or ["skyline_2000gtr"], world=args.world,
-                      rate_hz=args.rate_hz, duration_s=args.duration, drive=args.drive or "")
+    cfg = _graph_config(args)
+    changes = network_environment(args.domain_id, args.network)
+    if args.teleop == "keyboard":
+        from .launch import run_with_keyboard
+        return run_with_keyboard(args, cfg)
+    until = (f"{cfg.duration_s:g} s simulated" if cfg.duration_s > 0
+             else "until Ctrl-C")
+    print(f"car-sim run: {args.mode}, {len(cfg.vehicles)} car(s) "
+          f"({', '.join(cfg.vehicles)}) on {cfg.world} at {cfg.rate_hz:g} Hz, {until}; "
+          f"ROS_DOMAIN_ID={changes.get('ROS_DOMAIN_ID', _env('ROS_DOMAIN_ID', '0'))}, "
+          f"discovery {changes['ROS_AUTOMATIC_DISCOVERY_RANGE']}", flush=True)
     t0 = time.monotonic()
     if args.mode == "composed":
         r = run_composed(cfg)
-        print(f"{r['ticks']} ticks ({args.duration:g} s simulated) in {r['wall_s']:.2f} s wall: "
-              f"{args.duration / r['wall_s']:.2f}x real time (composed)")
+        sim_s = r["ticks"] / cfg.rate_hz
+        how = f" (stopped by a signal)" if r["interrupted"] else ""
+        print(f"{r['ticks']} ticks ({sim_s:g} s simulated) in {r['wall_s']:.2f} s wall: "
+              f"{sim_s / max(r['wall_s'], 1e-9):.2f}x real time (composed){how}")
+        if r.get("bag"):
+            print(f"bag: {r['bag']}")
     else:
         r = run_processes(cfg)
         if r["returncode"] != 0:
             return r["returncode"]
-        print(f"{args.duration:g} s simulated in {time.monotonic() - t0:.2f} s wall, start-up "
-              "included (processes)")
+        how = f" (stopped by {r['interrupted']})" if r["interrupted"] else ""
+        print(f"{time.monotonic() - t0:.2f} s wall, start-up included (processes){how}")
+    return 0
+
+
+def _env(name, default):
+    import os
+    return os.environ.get(name, default)
+
+
+def _cmd_demo(args) -> int:
+    from .demo import format_demo, run_demo
+    from .launch import network_environment
+
+    network_environment(args.domain_id)
+    result = run_demo(vehicle=args.vehicle, runs_dir=args.runs_dir, drive=args.drive)
+    print(json.dumps(result, indent=2) if args.json else format_demo(result))
     return 0
 
 
@@ -144,22 +203,58 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_scenario)
 
     p = sub.add_parser("bench", help="measure simulation speed")
-    p.add_argument("--mode", default="offline", help="offline (model + pybullet, no ROS)")
+    p.add_argument("--mode", default="offline",
+                   help="offline (model + pybullet, no ROS), composed (the node graph in one "
+                   "process) or processes (one process per node)")
     p.add_argument("--cars", type=int, default=1)
     p.add_argument("--seconds", type=float, default=5.0, help="simulated seconds")
     p.add_argument("--rate-hz", type=float, default=500.0)
     p.add_argument("--vehicle", default="skyline_2000gtr")
+    p.add_argument("--profile", action="store_true",
+                   help="composed: also profile where the wall time goes (cProfile; slower)")
+    p.add_argument("--record", metavar="DIR", default="",
+                   help="graph modes: record every topic into a bag at DIR meanwhile")
+    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID for the graph")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("run", help="run the ROS 2 node graph in lockstep")
-    p.add_argument("--mode", choices=["composed", "processes"], default="composed")
-    p.add_argument("--vehicle", action="append", help="preset (repeat for more cars)")
-    p.add_argument("--world", default="proving_ground")
+    p.add_argument("--mode", choices=["composed", "processes"], default="composed",
+                   help="composed: every node in this process (default); processes: one "
+                   "process per node")
+    p.add_argument("--vehicle", action="append",
+                   help="preset (repeat for more cars, namespaced /car1, /car2, ...)")
+    p.add_argument("--world", default="proving_ground", help="world name or YAML path")
+    p.add_argument("--teleop", choices=["keyboard", "joy", "none"], default="none",
+                   help="keyboard: drive from this terminal (car-sim teleop); joy: read a "
+                   "Linux joystick (--joy-device) and publish sensor_msgs/Joy; none: "
+                   "commands come from topics (driver_inputs, cmd_vel, ackermann_cmd, joy)")
+    p.add_argument("--joy-device", default="/dev/input/js0", help="joystick for --teleop joy")
     p.add_argument("--drive", default=None, help="drive programme (config/drives name or path)")
-    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
-    p.add_argument("--rate-hz", type=float, default=500.0)
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds (default: the drive programme's length, or until "
+                   "Ctrl-C)")
+    p.add_argument("--record", metavar="DIR", default="",
+                   help="record every topic into a rosbag2 (MCAP) directory")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --record DIR")
+    p.add_argument("--gui", action="store_true", help="show the pybullet window")
+    p.add_argument("--rate-hz", type=float, default=500.0, help="physics and lockstep rate")
+    p.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID of the graph (default: the environment's, else 0)")
+    p.add_argument("--network", action="store_true",
+                   help="let discovery reach other hosts on the subnet (default: this host "
+                   "only, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("demo", help="the main job: the Skyline through the demo programme "
+                       "in the node graph (headless, composed), recorded to a bag under runs/, "
+                       "and its result table")
+    p.add_argument("--vehicle", default="skyline_2000gtr")
+    p.add_argument("--drive", default="demo", help="drive programme (default demo)")
+    p.add_argument("--runs-dir", default="runs", help="where the bag goes (default runs/)")
+    p.add_argument("--domain-id", type=int, default=None)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("tour", help="drive a preset through the proving-ground programme "
                        "offline and print the result table")

@@ -18,15 +18,41 @@ class GraphConfig:
     world: str = "proving_ground"
     spawns: list = field(default_factory=list)
     rate_hz: float = 500.0
-    duration_s: float = 0.0
+    duration_s: float = 0.0          # 0: until Ctrl-C / SIGTERM
     drive: str = ""
     record_trace: bool = False
     answer_timeout_s: float = 2.0
+    record_dir: str = ""             # a rosbag2 directory to record every topic into
+    record_overwrite: bool = False
+    gui: bool = False
+    joy_device: str = ""             # a Linux joystick to publish as sensor_msgs/Joy
 
     @property
     def namespaces(self):
         return [f"car{i + 1}" for i in range(len(self.vehicles))] if len(self.vehicles) > 1 \
             else [""]
+
+
+# Valid ROS_DOMAIN_ID values with Fast DDS's default port mapping on Linux.
+DOMAIN_IDS = "0-101 or 215-232"
+
+
+def network_environment(domain_id=None, network: bool = False, env=None) -> dict:
+    """The environment the graph runs in: discovery kept on this host
+    (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless ``network`` opts in
+    to the subnet (an autonomy stack on another machine); ``domain_id`` sets
+    ``ROS_DOMAIN_ID``.  Returns the changed variables (applied to ``env``,
+    default ``os.environ``, which must happen before ``rclpy.init``)."""
+    import os
+
+    env = os.environ if env is None else env
+    changes = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET" if network else "LOCALHOST"}
+    if domain_id is not None:
+        if not (0 <= domain_id <= 101 or 215 <= domain_id <= 232):
+            raise ConfigError("--domain-id", "", domain_id, f"an integer in {DOMAIN_IDS}")
+        changes["ROS_DOMAIN_ID"] = str(int(domain_id))
+    env.update(changes)
+    return changes
 
 
 def _params(**kw):
@@ -53,61 +79,148 @@ def build_graph(cfg: GraphConfig, context):
                                     parameter_overrides=_params(**common)))
         nodes.append(DrivetrainNode(context=context, namespace=ns or None,
                                     parameter_overrides=_params(**common)))
+    if cfg.joy_device:
+        from .joy_device import JoyDeviceNode
+        nodes.append(JoyDeviceNode(context=context, namespace=cfg.namespaces[0] or None,
+                                   parameter_overrides=_params(device=cfg.joy_device)))
     return world, nodes
+
+
+def _recorder(cfg: GraphConfig, context):
+    from .record import RecorderNode
+    return RecorderNode(context=context, output_dir=cfg.record_dir,
+                        overwrite=cfg.record_overwrite)
 
 
 def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_nodes=None,
                  on_tick=None):
-    """Run the graph in this process until ``duration_s`` of sim time.
-    Returns the world node's trace (if recorded) and the wall time.
+    """Run the graph in this process until ``duration_s`` of sim time (or,
+    with ``duration_s`` 0, until Ctrl-C or SIGTERM).  Returns the world
+    node's trace (if recorded), the wall time of the ticks, the tick count,
+    the last telemetry and whether a signal stopped it.
 
     ``extra_nodes(context) -> list[Node]`` adds nodes of the caller (a test
-    probe, a publisher of commands, a recorder) to the same executor; they
-    are spun from before the first tick and destroyed at the end.
+    probe, a publisher of commands) to the same executor; they are spun
+    from before the first tick and destroyed at the end.  With
+    ``record_dir`` a recorder node joins the executor and its bag is
+    finalised at the end, however the run ends.
     ``on_tick(world)`` is called after every ``spin_once`` while ticking."""
     import rclpy
     from rclpy.experimental import EventsExecutor
 
     from .nodes.world import endpoints_matched
 
-    if cfg.duration_s <= 0:
-        raise ConfigError("run", "duration_s", cfg.duration_s, "> 0 s for a composed run")
+    if cfg.duration_s < 0:
+        raise ConfigError("run", "duration_s", cfg.duration_s, ">= 0 s (0 = until stopped)")
+    from .nodes.common import StopSignals
+
     context = rclpy.Context()
     rclpy.init(context=context)
-    world, nodes = build_graph(cfg, context)
-    if extra_nodes is not None:
-        nodes += list(extra_nodes(context))
-    executor = EventsExecutor(context=context)
-    for n in nodes:
-        executor.add_node(n)
+    stop = StopSignals()
+    nodes = []
+    recorder = None
+    executor = None
     try:
+        if cfg.record_dir:
+            recorder = _recorder(cfg, context)   # first: it must see every topic appear
+            nodes.append(recorder)
+        world, graph = build_graph(cfg, context)
+        nodes += graph
+        if extra_nodes is not None:
+            nodes += list(extra_nodes(context))
+        executor = EventsExecutor(context=context)
+        for n in nodes:
+            executor.add_node(n)
         t0 = time.monotonic()
-        while not endpoints_matched(world):
+        while not endpoints_matched(world) or (recorder is not None and not recorder.ready()):
             executor.spin_once(timeout_sec=0.05)
+            if stop or not context.ok():
+                break
             if time.monotonic() - t0 > discovery_timeout_s:
                 raise RuntimeError("the graph's endpoints did not match within "
                                    f"{discovery_timeout_s:g} s")
         wall0 = time.monotonic()
-        world.start()
-        while not world.done:
+        if not stop:
+            world.start()
+        while not world.done and context.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
             if on_tick is not None:
                 on_tick(world)
         wall = time.monotonic() - wall0
+        if recorder is not None and context.ok() and not stop:
+            # let the recorder take what the last tick published
+            t_end = time.monotonic() + 0.5
+            while time.monotonic() < t_end and not recorder.caught_up():
+                executor.spin_once(timeout_sec=0.02)
         return {"trace": world.trace, "wall_s": wall, "ticks": world.tick,
-                "telemetry": world.sim.telemetry}
+                "telemetry": world.sim.telemetry, "interrupted": not world.done,
+                "bag": recorder.close() if recorder is not None else None}
+    except Exception:
+        if recorder is not None:
+            recorder.close()
+        raise
     finally:
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=context)
+        stop.restore()
+
+
+def world_process_main(args=None):
+    """The world in its own process (``processes`` mode): wait for the graph,
+    tick until ``duration_s`` or a signal, then save the trace
+    (``trace_file``) and the run's figures (``stats_file``: ticks, wall time
+    of the ticks, peak RSS) if asked."""
+    import json
+    import resource
+
+    import numpy as np
+    import rclpy
+
+    from .nodes import common
+    from .nodes.world import WorldNode, endpoints_matched
+
+    stats_file = ""
+    argv = list(args if args is not None else __import__("sys").argv)
+    if "--stats-file" in argv:
+        i = argv.index("--stats-file")
+        stats_file = argv[i + 1]
+        del argv[i:i + 2]
+
+    def body(executor, node, stop):
+        t0 = time.monotonic()
+        while not endpoints_matched(node):
+            executor.spin_once(timeout_sec=0.05)
+            if stop:
+                return
+            if time.monotonic() - t0 > 30.0:
+                node.get_logger().error("the graph's endpoints did not match within 30 s")
+                raise SystemExit(1)
+        wall0 = time.monotonic()
+        node.start()
+        try:
+            while not node.done and rclpy.ok() and not stop:
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            wall = time.monotonic() - wall0
+            if node.trace_file:
+                np.save(node.trace_file, np.array(node.trace))
+            if stats_file:
+                with open(stats_file, "w") as f:
+                    json.dump({"ticks": node.tick, "wall_s": wall, "peak_rss_mb":
+                               resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}, f)
+
+    common.run_in_process(WorldNode, body, argv)
 
 
 NODE_MODULES = {
-    "world": ("car_sim.nodes.world", "main"),
+    "world": ("car_sim.launch", "world_process_main"),
     "input_mapper": ("car_sim.nodes.vehicle_nodes", "main_input_mapper"),
     "powertrain": ("car_sim.nodes.vehicle_nodes", "main_powertrain"),
     "drivetrain": ("car_sim.nodes.vehicle_nodes", "main_drivetrain"),
+    "joy_device": ("car_sim.joy_device", "main"),
 }
 
 
@@ -123,14 +236,17 @@ def _ros_param(name, value):
     return ["-p", f"{name}:={text}"]
 
 
-def process_commands(cfg: GraphConfig, trace_file: str = ""):
+def process_commands(cfg: GraphConfig, trace_file: str = "", stats_file: str = ""):
     """(name, argv) of every process of the graph: the world, then each
     vehicle's three nodes in its namespace."""
     import sys
 
     def cmd(node, ns, params):
         module, func = NODE_MODULES[node]
-        argv = [sys.executable, "-c", f"import {module} as m; m.{func}()", "--ros-args"]
+        argv = [sys.executable, "-c", f"import {module} as m; m.{func}()"]
+        if node == "world" and stats_file:
+            argv += ["--stats-file", stats_file]
+        argv += ["--ros-args"]
         if ns:
             argv += ["-r", f"__ns:=/{ns}"]
         for k, v in params.items():
@@ -148,28 +264,90 @@ def process_commands(cfg: GraphConfig, trace_file: str = ""):
                                                     dict(drive=cfg.drive, **common))))
         out.append((f"{ns or ''}/powertrain", cmd("powertrain", ns, common)))
         out.append((f"{ns or ''}/drivetrain", cmd("drivetrain", ns, common)))
+    if cfg.joy_device:
+        out.append((f"{cfg.namespaces[0]}/joy_device", cmd("joy_device", cfg.namespaces[0],
+                                                          dict(device=cfg.joy_device))))
     return out
 
 
-def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 600.0):
+def _die_with_parent():
+    """In a child, before exec: SIGTERM when the launcher dies, even by
+    SIGKILL (Linux prctl PR_SET_PDEATHSIG), so no node is left orphaned."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)
+    except OSError:
+        pass
+
+
+def _peak_rss_mb(pid: int) -> float:
+    """High-water mark of a live process's resident set [MB] (VmHWM)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float("nan")
+
+
+class Stopped(Exception):
+    """SIGTERM (or SIGINT) received by the launcher."""
+
+
+def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 0.0,
+                  stats_file: str = "", log_dir: str = ""):
     """One process per node; returns when the world has run ``duration_s``
-    (the others are then stopped with SIGINT, SIGKILL after 5 s)."""
+    (forever with 0) or the launcher gets Ctrl-C or SIGTERM.  Then every
+    other process gets one SIGINT and, if still alive after 5 s, SIGKILL.
+    The nodes run in their own session, so a terminal's Ctrl-C reaches only
+    the launcher, which stops them once, in order; each also dies with the
+    launcher if that is killed.  ``log_dir`` sends each process's output to
+    ``<log_dir>/<name>.log`` instead of this terminal.
+
+    Returns ``returncode`` (the world's, or 0 when a signal stopped the run),
+    ``wall_s``, ``interrupted`` and ``peak_rss_mb`` per process."""
+    import os
     import signal
     import subprocess
 
-    procs = []
+    def on_signal(signum, _frame):
+        raise Stopped(signal.Signals(signum).name)
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
+    procs, logs, rss = [], [], {}
+    interrupted = None
+    rc = None
+    t0 = time.monotonic()
     try:
-        for name, argv in process_commands(cfg, trace_file):
-            procs.append((name, subprocess.Popen(argv)))
-        world = procs[0][1]
-        t0 = time.monotonic()
-        rc = world.wait(timeout=timeout_s)
+        try:
+            for name, argv in process_commands(cfg, trace_file, stats_file):
+                out = None
+                if log_dir:
+                    os.makedirs(log_dir, exist_ok=True)
+                    out = open(os.path.join(log_dir, name.strip("/").replace("/", "_") + ".log"),
+                               "w")
+                    logs.append(out)
+                procs.append((name, subprocess.Popen(
+                    argv, preexec_fn=_die_with_parent, start_new_session=True,
+                    stdout=out, stderr=subprocess.STDOUT if out else None)))
+            world = procs[0][1]
+            rc = world.wait(timeout=timeout_s or None)
+        except Stopped as exc:
+            interrupted = str(exc)
         wall = time.monotonic() - t0
-        return {"returncode": rc, "wall_s": wall}
-    finally:
+        # ignore further signals while stopping: the nodes must get their turn
+        for sig in old:
+            signal.signal(sig, signal.SIG_IGN)
+        for name, p in procs:
+            if p.poll() is None:
+                rss[name] = _peak_rss_mb(p.pid)
         for _, p in procs:
             if p.poll() is None:
-                p.send_signal(signal.SIGINT)
+                p.send_signal(signal.SIGTERM)
         deadline = time.monotonic() + 5.0
         for _, p in procs:
             try:
@@ -177,3 +355,67 @@ def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 600
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+        if stats_file and os.path.exists(stats_file):
+            import json
+            with open(stats_file) as f:
+                rss["world"] = json.load(f).get("peak_rss_mb", float("nan"))
+        if interrupted:
+            rc = 0
+        return {"returncode": rc, "wall_s": wall, "interrupted": interrupted,
+                "peak_rss_mb": rss}
+    finally:
+        for _, p in procs:   # only after an error above: never leave one behind
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        for f in logs:
+            f.close()
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+def run_with_keyboard(args, cfg: GraphConfig) -> int:
+    """``car-sim run --teleop keyboard``: the graph in a child process (the
+    same ``car-sim run`` without ``--teleop``, its output in a log file so it
+    does not scribble over the HUD), and the keyboard teleop of the first car
+    in this terminal.  Quitting the teleop stops the graph (SIGINT, then
+    SIGKILL after 10 s); so does a signal to this process."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import tempfile
+
+    from .teleop import run_teleop
+
+    argv = [sys.executable, "-m", "car_sim.cli", "run", "--mode", args.mode,
+            "--world", cfg.world, "--rate-hz", repr(cfg.rate_hz)]
+    for v in cfg.vehicles:
+        argv += ["--vehicle", v]
+    if cfg.drive:
+        argv += ["--drive", cfg.drive]
+    if args.duration:
+        argv += ["--duration", repr(cfg.duration_s)]
+    if cfg.record_dir:
+        argv += ["--record", cfg.record_dir] + (["--overwrite"] if cfg.record_overwrite else [])
+    if cfg.gui:
+        argv += ["--gui"]
+    if args.network:
+        argv += ["--network"]
+    fd, log_path = tempfile.mkstemp(prefix="car_sim_run_", suffix=".log")
+    with os.fdopen(fd, "w") as log:
+        graph = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL, start_new_session=True,
+                                 preexec_fn=_die_with_parent)
+    try:
+        rc = run_teleop(namespace=cfg.namespaces[0])
+    finally:
+        if graph.poll() is None:
+            graph.send_signal(signal.SIGINT)
+        try:
+            graph.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            graph.kill()
+            graph.wait()
+        print(f"graph log: {log_path}")
+    return rc

@@ -213,3 +213,125 @@ def format_bench(result: dict) -> str:
         bare = "  ".join(f"{k} {100 * v:.0f}%" for k, v in p["bare"].items())
         lines.append(f"  bare: {bare}")
     return "\n".join(lines)
+
+
+GRAPH_DRIVE = "bench"
+
+
+def graph_bench(mode: str, n_cars: int, seconds: float, rate_hz: float = 500.0,
+                vehicle: str = "skyline_2000gtr", profile: bool = False,
+                record_dir: str = "") -> dict:
+    """The ROS 2 node graph in lockstep: ``n_cars`` copies of ``vehicle`` on
+    the open area of the proving ground (the same grid as the offline bench),
+    every car's input mapper playing ``config/drives/bench.yaml``, for
+    ``seconds`` of simulated time.
+
+    ``composed``: every node in this process on one EventsExecutor; the wall
+    time runs from the world's first tick to its last (discovery and
+    construction are not timed), peak RSS is this process's.  ``processes``:
+    one process per node; the world process times its own ticks the same way
+    and the peak RSS is the sum of every process's high-water mark.
+    ``profile`` (composed only) runs under cProfile and adds the shares of
+    the wall time by where it is spent."""
+    from ..launch import GraphConfig, run_composed, run_processes
+
+    if mode not in ("composed", "processes"):
+        raise ValueError(mode)
+    poses = spawn_grid(n_cars)
+    cfg = GraphConfig(vehicles=[vehicle] * n_cars, world=WORLD, rate_hz=rate_hz,
+                      duration_s=seconds, drive=GRAPH_DRIVE,
+                      spawns=[f"{x!r},{y!r},{yaw!r}" for x, y, yaw in poses],
+                      record_dir=record_dir, record_overwrite=False)
+    ticks = max(1, int(round(seconds * rate_hz)))
+    result = {"mode": mode, "vehicle": vehicle, "world": WORLD, "cars": n_cars,
+              "seconds": ticks / rate_hz, "rate_hz": rate_hz, "ticks": ticks,
+              "record": record_dir or None}
+    if mode == "composed":
+        if profile:
+            import cProfile
+            import pstats
+            prof = cProfile.Profile()
+            r = prof.runcall(run_composed, cfg)
+            result["profile"] = profile_shares(pstats.Stats(prof))
+        else:
+            r = run_composed(cfg)
+        wall = r["wall_s"]
+        result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        result["processes"] = 1
+    else:
+        import tempfile
+        with tempfile.TemporaryDirectory() as tmp:
+            r = run_processes(cfg, stats_file=f"{tmp}/stats.json")
+            if r["returncode"] != 0:
+                raise RuntimeError(f"the world process exited with code {r['returncode']}")
+            import json
+            with open(f"{tmp}/stats.json") as f:
+                stats = json.load(f)
+        wall = stats["wall_s"]
+        result["peak_rss_mb"] = sum(r["peak_rss_mb"].values())
+        result["peak_rss_mb_per_process"] = r["peak_rss_mb"]
+        result["processes"] = len(r["peak_rss_mb"])
+    result.update(wall_s=wall, ticks_per_s=ticks / wall, us_per_tick=1e6 * wall / ticks,
+                  us_per_car_tick=1e6 * wall / (ticks * n_cars),
+                  real_time_factor=ticks / rate_hz / wall)
+    return result
+
+
+# Where the time of a composed run goes, by the file of the function that
+# spends it (own time, cProfile "tottime"): the first matching rule wins.
+PROFILE_GROUPS = (
+    ("model", ("car_sim/model/",)),
+    ("world (pybullet glue)", ("car_sim/world/", "car_sim/sim/offline.py")),
+    ("nodes (message building)", ("car_sim/nodes/", "car_sim/drive.py")),
+    ("messages (rosidl conversion)", ("_msg/", "msg/_", "rosidl")),
+    ("rclpy (executor, publish, take)", ("rclpy",)),
+    ("numpy", ("numpy",)),
+)
+
+
+def profile_shares(stats) -> dict:
+    """Shares of the profiled time per group of :data:`PROFILE_GROUPS`;
+    built-in calls are attributed by name (pybullet's C functions, numpy's
+    C functions, rclpy's C extension)."""
+    groups: dict[str, float] = {}
+    total = 0.0
+    for (filename, _line, func), (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
+        total += tottime
+        name = None
+        if filename == "~":   # a built-in: "<built-in method pybullet.x>" etc.
+            text = func
+            if "pybullet" in text:
+                name = "pybullet (C)"
+            elif "numpy" in text or "ufunc" in text or "array" in text:
+                name = "numpy"
+            elif "_rclpy" in text or "rclpy" in text:
+                name = "rclpy (executor, publish, take)"
+            elif "poll" in text or "select" in text or "sleep" in text or "wait" in text:
+                name = "waiting"
+            else:
+                name = "other built-ins"
+        else:
+            path = filename.replace("\\", "/")
+            for group, keys in PROFILE_GROUPS:
+                if any(k in path for k in keys):
+                    name = group
+                    break
+            name = name or "other Python"
+        groups[name] = groups.get(name, 0.0) + tottime
+    return {k: v / total for k, v in sorted(groups.items(), key=lambda kv: -kv[1])}
+
+
+def format_graph_bench(r: dict) -> str:
+    lines = [
+        f"{r['mode']} graph bench: {r['cars']} x {r['vehicle']} on {r['world']}, "
+        f"{r['seconds']:g} s simulated at {r['rate_hz']:g} Hz ({r['ticks']} ticks), "
+        f"{r['processes']} process(es)",
+        f"  wall {r['wall_s']:.2f} s   {r['ticks_per_s']:.0f} ticks/s   "
+        f"real-time factor {r['real_time_factor']:.2f}",
+        f"  {r['us_per_tick']:.0f} us per tick ({r['us_per_car_tick']:.0f} us per car-tick)   "
+        f"peak RSS {r['peak_rss_mb']:.0f} MB",
+    ]
+    if r.get("profile"):
+        lines.append("  profile (cProfile own time): " + "  ".join(
+            f"{k} {100 * v:.0f}%" for k, v in r["profile"].items() if v >= 0.005))
+    return "\n".join(lines)

@@ -7,6 +7,8 @@ directly, in the same order the node graph uses each tick.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,12 +71,23 @@ class OfflineSim:
         self._wheel_vehicle = L.vehicle
 
     def resolve_spawn(self, spawn, index=0):
-        """A spawn name of the world, an (x, y, yaw) tuple, or None (lined up)."""
+        """A spawn name of the world, an (x, y, yaw) tuple or its text
+        ``"x,y,yaw"`` (m, m, rad; as the world node's ``spawns`` parameter
+        carries it), or None (lined up)."""
         if spawn is None:
             names = self.world_params.spawns or {}
             base = names.get("straight") or names.get("origin")
             x, y, yaw = (base.xy_m[0], base.xy_m[1], base.yaw_rad) if base else (0.0, 0.0, 0.0)
             return (x, y - 8.0 * index, yaw)
+        if isinstance(spawn, str) and spawn.count(",") == 2:
+            try:
+                pose = tuple(float(x) for x in spawn.split(","))
+            except ValueError:
+                pose = None
+            if pose is None or not all(math.isfinite(x) for x in pose):
+                raise ConfigError(self.world_params.name, "spawns", spawn,
+                                  "a spawn name or 'x,y,yaw' with finite numbers (m, m, rad)")
+            return pose
         if isinstance(spawn, str):
             spawns = self.world_params.spawns or {}
             if spawn not in spawns:

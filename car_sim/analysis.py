@@ -1,0 +1,166 @@
+"""Figures from a recorded bag: the demo's result table, read back with an
+independent reader (``rosbags``), so the numbers printed are the numbers
+the bag holds.
+
+:func:`load_run` reads one car's telemetry (``wheel_states``,
+``powertrain_state``, ``controls``, ``odom``) into numpy arrays on the sim
+time of each message's header; :func:`run_figures` derives the figures of a
+launch / stop / weave programme from them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+G = 9.80665  # m/s^2, standard gravity (the figures' g)
+
+TOPICS = ("wheel_states", "powertrain_state", "controls", "odom")
+
+
+class MissingTelemetry(Exception):
+    """The bag lacks a topic the figures need."""
+
+
+def _t(header) -> float:
+    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+
+def load_run(bag_dir: str | Path, namespace: str = "") -> dict:
+    """One car's telemetry as arrays (sim time [s] per message).  Raises
+    :class:`MissingTelemetry` naming what is not in the bag."""
+    from rosbags.highlevel import AnyReader
+
+    prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
+    wanted = {f"{prefix}/{name}": name for name in TOPICS}
+    out: dict = {name: {} for name in TOPICS}
+    rows: dict = {name: [] for name in TOPICS}
+    with AnyReader([Path(bag_dir)]) as reader:
+        conns = [c for c in reader.connections if c.topic in wanted]
+        missing = sorted(set(wanted) - {c.topic for c in conns})
+        if missing:
+            raise MissingTelemetry(f"{bag_dir}: no {', '.join(missing)} in the bag "
+                                   "(these figures need the car's telemetry topics)")
+        out["counts"] = {c.topic: c.msgcount for c in reader.connections}
+        for conn, _ts, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            name = wanted[conn.topic]
+            if name == "wheel_states":
+                rows[name].append((_t(m.header), m.speed_m_s, m.fx_n, m.fy_n, m.fz_n,
+                                   m.slip_ratio, m.slip_angle_rad, m.omega_rad_s))
+                out[name]["wheels"] = list(m.name)
+            elif name == "powertrain_state":
+                rows[name].append((_t(m.header), m.rpm, m.gear, m.shifting))
+            elif name == "controls":
+                rows[name].append((_t(m.header), m.throttle, m.brake, m.steer, m.handbrake))
+            else:
+                p, tw = m.pose.pose.position, m.twist.twist
+                rows[name].append((_t(m.header), p.x, p.y, tw.linear.x, tw.angular.z))
+    ws = rows["wheel_states"]
+    out["wheel_states"].update(
+        t=np.array([r[0] for r in ws]), speed=np.array([r[1] for r in ws]),
+        **{k: np.array([r[i] for r in ws]) for i, k in
+           enumerate(("fx", "fy", "fz", "slip_ratio", "slip_angle", "omega"), start=2)})
+    for name, keys in (("powertrain_state", ("t", "rpm", "gear", "shifting")),
+                       ("controls", ("t", "throttle", "brake", "steer", "handbrake")),
+                       ("odom", ("t", "x", "y", "vx", "yaw_rate"))):
+        arr = np.array(rows[name], dtype=float).reshape(-1, len(keys))
+        out[name].update({k: arr[:, i] for i, k in enumerate(keys)})
+    return out
+
+
+def _first(mask) -> int | None:
+    idx = np.flatnonzero(mask)
+    return int(idx[0]) if idx.size else None
+
+
+def run_figures(run: dict) -> dict:
+    """Figures of a launch, a stop from speed, a weave and a final hold,
+    each found from the inputs in the bag (not from the programme's times).
+    Distances come from the odometry path; accelerations from speed and yaw
+    rate.  A phase that did not happen gives None."""
+    ws, pt, c, od = run["wheel_states"], run["powertrain_state"], run["controls"], run["odom"]
+    f: dict = {"sim_time_s": float(ws["t"][-1]) if ws["t"].size else 0.0}
+    t, v = ws["t"], ws["speed"]
+    path = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(od["x"]), np.diff(od["y"])))])
+
+    def dist_at(time):
+        return float(np.interp(time, od["t"], path))
+
+    i0 = _first(c["throttle"] > 0.05)
+    if i0 is not None:
+        t0 = c["t"][i0]
+        f["launch_at_s"] = float(t0)
+        j = _first((t >= t0) & (v >= 100 / 3.6))
+        f["zero_to_100_kmh_s"] = float(t[j] - t0) if j is not None else None
+        k = _first((od["t"] >= t0) & (path - dist_at(t0) >= 400.0))
+        f["zero_to_400_m_s"] = float(od["t"][k] - t0) if k is not None else None
+    f["top_speed_kmh"] = float(v.max() * 3.6) if v.size else None
+    gears = pt["gear"]
+    ups = np.flatnonzero(np.diff(gears) != 0) + 1
+    f["gear_changes"] = [(round(float(pt["t"][i]), 3), int(gears[i])) for i in ups]
+    f["max_rpm"] = float(pt["rpm"].max()) if pt["rpm"].size else None
+
+    # the stop from speed: the first full-brake application after the top speed
+    top_t = t[int(np.argmax(v))] if v.size else 0.0
+    ib = _first((c["t"] >= top_t) & (c["brake"] > 0.5))
+    if ib is not None:
+        tb = c["t"][ib]
+        vb = float(np.interp(tb, t, v))
+        js = _first((t > tb) & (v < 0.1))
+        if js is not None:
+            d = dist_at(t[js]) - dist_at(tb)
+            f["stop"] = {"from_kmh": vb * 3.6, "distance_m": d, "time_s": float(t[js] - tb),
+                         "mean_decel_g": vb * vb / (2.0 * d) / G if d > 0 else None}
+    # the weave: while steering
+    steer_on = np.abs(c["steer"]) > 0.01
+    if steer_on.any():
+        ta, tz = c["t"][steer_on][0], c["t"][steer_on][-1]
+        win = (od["t"] >= ta) & (od["t"] <= tz + 1.0)
+        lat = od["vx"][win] * od["yaw_rate"][win]
+        wwin = (t >= ta) & (t <= tz + 1.0)
+        f["weave"] = {"from_s": float(ta), "to_s": float(tz),
+                      "mean_speed_kmh": float(np.mean(v[wwin]) * 3.6),
+                      "peak_lateral_g": float(np.abs(lat).max() / G),
+                      "peak_yaw_rate_rad_s": float(np.abs(od["yaw_rate"][win]).max()),
+                      "peak_slip_angle_deg": float(np.degrees(np.abs(ws["slip_angle"][wwin]).max()))}
+    last = t >= t[-1] - 1.0 if t.size else np.zeros(0, bool)
+    f["final_speed_max_m_s"] = float(np.abs(v[last]).max()) if last.any() else None
+    wheels = ws.get("wheels", [])
+    f["wheels"] = {
+        name: {"max_fz_n": float(ws["fz"][:, i].max()), "max_abs_fx_n": float(np.abs(ws["fx"][:, i]).max()),
+               "max_abs_fy_n": float(np.abs(ws["fy"][:, i]).max()),
+               "max_abs_slip_ratio": float(np.abs(ws["slip_ratio"][:, i]).max())}
+        for i, name in enumerate(wheels)}
+    f["message_counts"] = run.get("counts", {})
+    return f
+
+
+def format_figures(f: dict) -> str:
+    def num(x, fmt):
+        return "-" if x is None else format(x, fmt)
+
+    lines = ["| figure | value |", "|---|---|"]
+    lines.append(f"| 0-100 km/h | {num(f.get('zero_to_100_kmh_s'), '.2f')} s |")
+    lines.append(f"| 0-400 m | {num(f.get('zero_to_400_m_s'), '.2f')} s |")
+    lines.append(f"| top speed reached | {num(f.get('top_speed_kmh'), '.1f')} km/h |")
+    lines.append(f"| highest engine speed | {num(f.get('max_rpm'), '.0f')} rpm |")
+    changes = ", ".join(f"{g} at {t:.2f} s" for t, g in f.get("gear_changes", []))
+    lines.append(f"| gear changes | {changes or '-'} |")
+    s = f.get("stop")
+    if s:
+        lines.append(f"| stop from {s['from_kmh']:.1f} km/h | {s['distance_m']:.1f} m in "
+                     f"{s['time_s']:.2f} s, mean {num(s['mean_decel_g'], '.2f')} g |")
+    w = f.get("weave")
+    if w:
+        lines.append(f"| weave at {w['mean_speed_kmh']:.1f} km/h | peak lateral "
+                     f"{w['peak_lateral_g']:.2f} g, yaw rate {w['peak_yaw_rate_rad_s']:.2f} rad/s, "
+                     f"slip angle {w['peak_slip_angle_deg']:.1f} deg |")
+    lines.append(f"| final hold, fastest in the last 1 s | "
+                 f"{num(f.get('final_speed_max_m_s'), '.4f')} m/s |")
+    for name, wf in f.get("wheels", {}).items():
+        lines.append(f"| {name}: peak Fz / abs Fx / abs Fy, slip | {wf['max_fz_n']:.0f} / "
+                     f"{wf['max_abs_fx_n']:.0f} / {wf['max_abs_fy_n']:.0f} N, "
+                     f"{wf['max_abs_slip_ratio']:.3f} |")
+    return "\n".join(lines)
