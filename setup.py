@@ -28,6 +28,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', sorted(glob(os.path.join('launch', '*.py')))),
     ] + config_data_files(),
     install_requires=['numpy', 'pyyaml'],
     zip_safe=True,
@@ -46,6 +47,7 @@ setup(
             'input_mapper = car_sim.nodes.vehicle_nodes:main_input_mapper',
             'powertrain = car_sim.nodes.vehicle_nodes:main_powertrain',
             'drivetrain = car_sim.nodes.vehicle_nodes:main_drivetrain',
+            'joy_device = car_sim.joy_device:main',
         ],
     },
 )

@@ -1,0 +1,53 @@
+"""ROS 2 launch file for machines that have ``ros2 launch`` (a Jazzy
+install with launch_ros): the same graph as ``car-sim run --mode
+processes``, one process per node.
+
+    ros2 launch car_sim sim.launch.py
+    ros2 launch car_sim sim.launch.py vehicles:=skyline_2000gtr,mx5_nd drive:=launch_brake_slalom
+
+Arguments: ``vehicles`` (comma-separated presets; more than one gives
+namespaces car1, car2, ...), ``world``, ``drive`` (a drive programme, empty
+for teleop topics), ``rate_hz``, ``duration_s`` (0 = run until stopped),
+``answer_timeout_s``.  Without ``ros2 launch`` use ``car-sim run``.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+ARGUMENTS = {
+    "vehicles": ("skyline_2000gtr", "comma-separated vehicle presets"),
+    "world": ("proving_ground", "world name or YAML path"),
+    "drive": ("", "drive programme (config/drives name or path); empty = teleop topics"),
+    "rate_hz": ("500.0", "physics and lockstep rate [Hz]"),
+    "duration_s": ("0.0", "stop the world after this sim time [s] (0 = run)"),
+    "answer_timeout_s": ("2.0", "wall time before a silent car goes to failsafe [s]"),
+}
+
+
+def _nodes(context):
+    value = {k: LaunchConfiguration(k).perform(context) for k in ARGUMENTS}
+    presets = [v.strip() for v in value["vehicles"].split(",") if v.strip()]
+    namespaces = [f"car{i + 1}" for i in range(len(presets))] if len(presets) > 1 else [""]
+    rate = float(value["rate_hz"])
+    nodes = [Node(package="car_sim", executable="world", name="world", output="screen",
+                  parameters=[{"vehicles": presets, "namespaces": namespaces,
+                               "spawns": [""] * len(presets), "world": value["world"],
+                               "rate_hz": rate, "duration_s": float(value["duration_s"]),
+                               "answer_timeout_s": float(value["answer_timeout_s"])}])]
+    for preset, ns in zip(presets, namespaces):
+        common = {"vehicle": preset, "rate_hz": rate, "use_sim_time": True}
+        nodes.append(Node(package="car_sim", executable="input_mapper", namespace=ns,
+                          output="screen", parameters=[dict(common, drive=value["drive"])]))
+        nodes.append(Node(package="car_sim", executable="powertrain", namespace=ns,
+                          output="screen", parameters=[common]))
+        nodes.append(Node(package="car_sim", executable="drivetrain", namespace=ns,
+                          output="screen", parameters=[common]))
+    return nodes
+
+
+def generate_launch_description():
+    return LaunchDescription(
+        [DeclareLaunchArgument(k, default_value=d, description=h)
+         for k, (d, h) in ARGUMENTS.items()] + [OpaqueFunction(function=_nodes)])
