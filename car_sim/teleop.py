@@ -29,8 +29,7 @@ the throttle releases; hold one key at a time, or use a terminal with the
 kitty keyboard protocol.
 
 Where the terminal implements the kitty keyboard protocol (kitty, foot,
-WezTerm, Ghostty, Alacritty 0.13+, recent iTerm2), teleop asks for it at
-start and gets real press and release events: keys are held until released,
+WezTerm, Ghostty, Alacritty and others), teleop asks for it at start and gets real press and release events: keys are held until released,
 several at once, and Shift and Ctrl are visible (a tap of Shift alone shifts
 up, of Ctrl alone down, as in the thesis).  Losing the window's focus
 releases every key.
@@ -49,8 +48,9 @@ The input mapper holds the last command it got, so the car is left braking
 with the wheels straight rather than rolling or accelerating: full brake
 stops a moving car and holds a stopped one (STYLE, "Exits are clean").
 
-Only :class:`TeleopNode` and :func:`run_teleop` import rclpy, inside them;
-the key decoder, the key-state machine and the HUD are plain Python.
+Only the ROS part (``TeleopNode``, :func:`make_node`, :func:`run_teleop`)
+imports rclpy, on first use; the key decoder, the key-state machine and the
+HUD are plain Python.
 """
 
 from __future__ import annotations
@@ -538,8 +538,8 @@ def format_hud(command: DriverCommand, powertrain=None, wheels=None, *, now: flo
     else:
         engine = "engine      - rpm   gear -"
     # (+ 0.0 after rounding: no "-0.0" for a car creeping backwards at a few mm/s)
-    speed = (f"speed {round(wheels.speed_m_s * MS_TO_KMH, 1) + 0.0:6.1f} km/h" if wheels is not None
-             else "speed      - km/h")
+    speed = "speed      - km/h" if wheels is None else (
+        f"speed {round(wheels.speed_m_s * MS_TO_KMH, 1) + 0.0:6.1f} km/h")
     lines.append(f"{engine}   {speed}")
     c = command
     lines.append(f"throttle [{_bar(c.throttle, 20)}] {c.throttle:4.2f}   "
@@ -796,7 +796,8 @@ def run_teleop(namespace: str = "", rate_hz: float = 20.0, stdin_fd: int = 0, ou
     128 + the signal number after SIGINT, SIGTERM or SIGHUP, 1 if the
     terminal went away.  Raises ConfigError (not a terminal, a bad
     namespace or rate) before touching the terminal.  ``kitty=False`` skips
-    asking the terminal for the kitty keyboard protocol."""
+    asking the terminal for the kitty keyboard protocol (it is asked only
+    when ``out`` is a terminal too)."""
     out = sys.stdout if out is None else out
     check_terminal(stdin_fd)
     check_namespace(namespace)
@@ -827,8 +828,10 @@ def run_teleop(namespace: str = "", rate_hz: float = 20.0, stdin_fd: int = 0, ou
             terminal.open()
             return _drive(node, executor, terminal, params, caught, kitty)
         finally:
-            terminal.restore()
-            _send_neutral(node, context)
+            try:
+                terminal.restore()
+            finally:
+                _send_neutral(node, context)
     finally:
         for sig, handler in old_handlers.items():
             signal.signal(sig, handler)
@@ -868,7 +871,9 @@ def _drive(node, executor, terminal: Terminal, params: TeleopParams, caught: lis
     """The loop: keys in, driver inputs out at the node's rate, HUD at ~10 Hz."""
     keys = KeyboardTeleop(params)
     decoder = KeyDecoder(params.esc_timeout_s)
-    typed = terminal.probe_kitty(decoder) if kitty else []
+    # the query goes out on the HUD stream: only worth it if that is a terminal
+    asks = kitty and getattr(terminal.out, "isatty", lambda: False)()
+    typed = terminal.probe_kitty(decoder) if asks else []
     now = time.monotonic()
     for e in typed:
         keys.key(e, now)

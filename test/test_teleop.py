@@ -559,6 +559,39 @@ def test_kitty_terminal_gives_press_and_release(probe):
         pty.close()
 
 
+def test_an_exception_restores_the_terminal_and_sends_neutral(probe):
+    """run_teleop in this process, its HUD stream failing: the error comes
+    out, after the terminal is restored and the neutral command sent."""
+    master, slave = os.openpty()
+    before = termios.tcgetattr(slave)
+
+    class FailingOut:
+        writes_after_discovery = 0
+
+        def write(self, text):
+            if probe.node.count_publishers("driver_inputs") >= 1:
+                self.writes_after_discovery += 1
+            if self.writes_after_discovery > 10:      # ~1 s of HUD after discovery
+                raise RuntimeError("HUD stream failed")
+
+        def flush(self):
+            pass
+
+        def isatty(self):
+            return False
+
+    try:
+        with pytest.raises(RuntimeError, match="HUD stream failed"):
+            teleop.run_teleop(stdin_fd=slave, out=FailingOut())
+        probe.spin_until(lambda: probe.inputs, 5.0, "teleop's driver_inputs")
+        probe.spin_for(0.3)
+        assert_neutral(probe.inputs[-1])
+        assert termios.tcgetattr(slave) == before
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
 def test_namespace_picks_the_car():
     p = Probe(namespace="car2")
     pty = Pty("--namespace", "car2")
