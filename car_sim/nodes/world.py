@@ -7,83 +7,365 @@ and ``wheel_torques`` for tick k, and steps to k+1.  A vehicle whose
 answers do not come within ``answer_timeout_s`` (wall clock) is driven in
 failsafe for that tick -- no drive torque, full brake, wheels straight --
 with one error naming the silent node; lockstep resumes when it answers.
+
+Standard outputs (SPEC §4; frames and joint names in
+:mod:`car_sim.nodes.world_outputs`), per car in its namespace:
+
+* every ``output_rate_hz`` (default 100 Hz of sim time; a divisor of
+  ``rate_hz``, 0 = every tick): ``odom`` (nav_msgs/Odometry, twist in
+  base_link), ``/tf`` (odom -> base_link of every car in one message),
+  ``joint_states`` and ``imu`` (sensor_msgs/Imu in ``imu_link`` at the
+  centre of mass);
+* latched at start: ``/tf_static`` (map -> odom identity, base_link ->
+  imu_link) and ``vehicle_info``;
+* ``force_markers`` (visualization_msgs/MarkerArray) while force arrows are
+  on, at ``force_arrows_rate_hz``; a DELETEALL when they are switched off;
+* ``/diagnostics`` once a second of sim time (and once a wall second while
+  a car is in failsafe, as ticks then come slowly), one status per car
+  and one for the world.
+
+``/clock`` and ``wheel_states`` go out every tick: they drive the lockstep.
+
+The IMU's linear acceleration is what an accelerometer at the centre of
+mass reads, the specific force ``R^T (a - g)``, with ``a`` the finite
+difference of the centre-of-mass velocity over the output period.  pybullet
+integrates semi-implicit Euler (``v_k+1 = v_k + dt (F/m + g) + J/m``), so
+that difference is exactly the mean acceleration the integrator applied
+over the period -- including contact impulses ``J`` of collisions with
+obstacles and other cars, which the summed wheel and aero forces would
+miss -- and summing the readings over time gives back the velocity change
+exactly (nothing aliased away by the decimation).  A car at rest reads
+``+g`` along its z axis.
+
+Accepted per car: ``initialpose`` (geometry_msgs/PoseWithCovarianceStamped,
+as RViz's 2D Pose Estimate sends it; frame ``map`` or the car's ``odom``,
+an empty frame read as ``map``) places the car there at rest, at unloaded
+ride height pitched to the ground, after the next step: chassis velocities,
+wheel spin, slip states and spin angles zeroed.  The driver's controls and
+the powertrain are not reset (the gear stays in).  ``view_cmd``
+(car_sim_msgs/ViewCommand): TOGGLE_FORCE_ARROWS switches that car's force
+arrows; CYCLE_CAMERA and TOGGLE_WHEELS change the view state kept in
+:attr:`WorldNode.view` for a GUI (camera chase -> cockpit -> free, visual
+wheels shown or hidden); nothing is drawn for them here.  The
+``force_arrows`` parameter sets the arrows of every car at once.
 """
 
 from __future__ import annotations
 
+import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
 
-from car_sim_msgs.msg import Controls, WheelStates, WheelTorques
+from car_sim_msgs.msg import Controls, VehicleInfo, ViewCommand, WheelStates, WheelTorques
 
+from ..model.fastmath import cross
+from ..model.schema import ConfigError
 from ..model.tire import slip_angle_rad
 from ..sim.offline import OfflineSim
 from . import common
+from . import world_outputs as out
+
+DIAGNOSTICS_PERIOD_S = 1.0        # [s] of sim time between /diagnostics
+DIAGNOSTICS_STALLED_S = 1.0       # [s] of wall time: report a stalled graph this often
+# View commands are edges: keep a few, so two quick toggles are both seen.
+VIEW_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+_T = ParameterType
+# name: (default, unit/meaning, (low, high) or None, changeable at run time)
+PARAMETERS = {
+    "vehicles": (["skyline_2000gtr"], "preset per car (name or YAML path)", None, False),
+    "namespaces": ([""], "namespace per car, e.g. car1 ([''] = none, or car1.. for many)",
+                   None, False),
+    "spawns": ([""], "world spawn name or 'x,y,yaw' per car ('' = lined up)", None, False),
+    "world": ("proving_ground", "world name or YAML path", None, False),
+    "gui": (False, "open pybullet's GUI window", None, False),
+    "rate_hz": (500.0, "physics and lockstep rate [Hz]", (10.0, 10000.0), False),
+    "answer_timeout_s": (2.0, "wall time to wait for a car's answers [s]", (0.001, 3600.0),
+                         True),
+    "duration_s": (0.0, "stop after this sim time (0 = run) [s]", (0.0, 1e9), False),
+    "record": (False, "keep per-tick telemetry in memory", None, False),
+    "trace_file": ("", "save that telemetry (.npy) at the end", None, False),
+    "output_rate_hz": (100.0, "rate of odom, tf, joint_states, imu [Hz]; divides rate_hz; "
+                       "0 = every tick", (0.0, 10000.0), True),
+    "force_arrows": (False, "publish per-wheel force arrows (every car)", None, True),
+    "force_arrow_scale_m_per_n": (5e-4, "force arrow length per newton [m/N]", (1e-6, 0.1),
+                                  True),
+    "force_arrows_rate_hz": (20.0, "force arrow rate [Hz] of sim time", (0.1, 10000.0), True),
+}
+
+
+@dataclass
+class ViewState:
+    """What a viewer shows of one car (ViewCommand)."""
+
+    camera: str = out.CAMERA_MODES[0]
+    force_arrows: bool = False
+    wheels_visible: bool = True
+
+
+def _expected(name) -> str:
+    default, meaning, bounds, _ = PARAMETERS[name]
+    kind = {bool: "a bool", str: "a string", float: "a float", list: "a list of strings"}[
+        type(default)]
+    where = f" in [{bounds[0]:g}, {bounds[1]:g}]" if bounds else ""
+    return f"{kind}{where} ({meaning})"
+
+
+def _output_period_reason(output_rate_hz, rate_hz):
+    """Ticks between outputs, or (None, why not)."""
+    if output_rate_hz == 0.0 or output_rate_hz == rate_hz:
+        return 1, ""
+    ratio = rate_hz / output_rate_hz
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * ratio:
+        return None, (f"a divisor of rate_hz ({rate_hz:g} Hz), e.g. {rate_hz / 5:g}, or 0 "
+                      "for every tick")
+    return n, ""
 
 
 class WorldNode(Node):
     def __init__(self, **kwargs):
         super().__init__("world", **kwargs)
-        d = ParameterDescriptor
-        self.declare_parameter("vehicles", ["skyline_2000gtr"], d(description="preset per car"))
-        self.declare_parameter("namespaces", [""], d(description="namespace per car, e.g. car1"))
-        self.declare_parameter("spawns", [""], d(description="world spawn name per car ('' = lined up)"))
-        self.declare_parameter("world", "proving_ground", d(description="world name or YAML path"))
-        self.declare_parameter("rate_hz", 500.0, d(description="physics and lockstep rate [Hz]"))
-        self.declare_parameter("answer_timeout_s", 2.0, d(description="wall time to wait [s]"))
-        self.declare_parameter("duration_s", 0.0, d(description="stop after this sim time (0 = run)"))
-        self.declare_parameter("record", False, d(description="keep per-tick telemetry in memory"))
-        self.declare_parameter("trace_file", "", d(description="save that telemetry (.npy) at the end"))
-        g = lambda name: self.get_parameter(name).value  # noqa: E731
-        presets, names = list(g("vehicles")), list(g("namespaces"))
+        p = {name: self._declare(name) for name in PARAMETERS}
+        source = self.get_fully_qualified_name()
+        presets, names = list(p["vehicles"]), list(p["namespaces"])
+        if not presets:
+            raise ConfigError(source, "vehicles", presets, "at least one vehicle preset")
+        if names == [""] and len(presets) > 1:
+            names = [f"car{i + 1}" for i in range(len(presets))]
+        names = [n.strip("/") for n in names]
         if len(names) != len(presets):
-            names = [f"car{i + 1}" for i in range(len(presets))] if len(presets) > 1 else [""]
-        spawns = [s or None for s in list(g("spawns"))]
+            raise ConfigError(source, "namespaces", names,
+                              f"one namespace per vehicle ({len(presets)})")
+        if len(set(names)) != len(names):
+            raise ConfigError(source, "namespaces", names, "distinct namespaces")
+        spawns = [s or None for s in list(p["spawns"])]
+        if len(spawns) > len(presets) and any(spawns[len(presets):]):
+            raise ConfigError(source, "spawns", list(p["spawns"]),
+                              f"at most one spawn per vehicle ({len(presets)})")
         spawns = (spawns + [None] * len(presets))[:len(presets)]
+        rate_hz = float(p["rate_hz"])
+        self._out_every, reason = _output_period_reason(p["output_rate_hz"], rate_hz)
+        if reason:
+            raise ConfigError(source, "output_rate_hz", p["output_rate_hz"], reason)
         self.namespaces = names
-        self.sim = OfflineSim(presets, g("world"), spawns=spawns, rate_hz=float(g("rate_hz")))
+        self.sim = OfflineSim(presets, p["world"], spawns=spawns, rate_hz=rate_hz,
+                              gui=bool(p["gui"]))
         self.n = self.sim.n
-        self.dt_ns = int(round(1e9 / float(g("rate_hz"))))
-        self.timeout_s = float(g("answer_timeout_s"))
-        self.duration_s = float(g("duration_s"))
-        self.trace_file = str(g("trace_file"))
-        self.record = bool(g("record")) or bool(self.trace_file)
+        self.rate_hz = rate_hz
+        self.dt_ns = int(round(1e9 / rate_hz))
+        self.timeout_s = float(p["answer_timeout_s"])
+        self.duration_s = float(p["duration_s"])
+        self.trace_file = str(p["trace_file"])
+        self.record = bool(p["record"]) or bool(self.trace_file)
         self.trace = []
         self.tick = 0
         self.done = False
-        self._wheels = [np.nonzero(self.sim._wheel_vehicle == i)[0] for i in range(self.n)]
-        self._names = [common.wheel_names(v) for v in self.sim.vehicles]
+        # each car's wheels are contiguous (axle order): slices are views, cheaper than
+        # index arrays on the per-tick path
+        first = np.searchsorted(self.sim._wheel_vehicle, np.arange(self.n + 1))
+        self._wheels = [slice(int(a), int(b)) for a, b in zip(first[:-1], first[1:])]
         self._controls = [None] * self.n
         self._torques = [None] * self.n
         self._failsafe = [False] * self.n
+        self._silent = [[] for _ in range(self.n)]
+        self.failsafe_ticks = [0] * self.n
         self._waiting_since = time.monotonic()
+
+        # Outputs' state: wheel angles applied in the last step, spin angles,
+        # and what the IMU and steer rates difference against.
+        W = self.sim.vs.n_wheels
+        self._angle = np.zeros(W)
+        self.spin_angle_rad = np.zeros(W)
+        self._imu_v = self.sim.cs.velocity.copy()
+        self._imu_tick = np.zeros(self.n, dtype=np.int64)
+        self._steer_prev = np.zeros(W)
+        self._steer_prev_tick = 0
+        self._com = np.array(self.sim.world.com_offset)                   # (V, 3) in base_link
+        self._g_m_s2 = -self.sim.world.client.getPhysicsEngineParameters()["gravityAccelerationZ"]
+        self._last_wc = None    # contacts of the last step, and the pose they were cast from
+        self._last_cs = None
+        self.view = [ViewState() for _ in range(self.n)]
+        self._arrow_scale = float(p["force_arrow_scale_m_per_n"])
+        self._arrows_every = self._marker_period(p["force_arrows_rate_hz"])
+        self._delete_markers = set()
+        self._pending_reset = {}
+        self.resets_refused = 0
+        self._set_force_arrows(bool(p["force_arrows"]))
+        self._diag_every = max(1, int(round(DIAGNOSTICS_PERIOD_S * rate_hz)))
+        self._diag_wall = time.monotonic()
+        self._diag_tick = 0
+
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", common.LOCKSTEP_QOS)
-        self.state_pubs, self.odom_pubs = [], []
+        self.tf_pub = self.create_publisher(TFMessage, "/tf", common.TELEMETRY_QOS)
+        self.tf_static_pub = self.create_publisher(TFMessage, "/tf_static", common.LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics",
+                                              common.TELEMETRY_QOS)
+        self.state_pubs, self.odom_pubs, self.joint_pubs, self.imu_pubs = [], [], [], []
+        self.info_pubs, self.marker_pubs = [], []
         for i, ns in enumerate(names):
+            t = lambda name, ns=ns: common.topic(ns, name)  # noqa: E731
             self.state_pubs.append(self.create_publisher(
-                WheelStates, common.topic(ns, common.WHEEL_STATES), common.LOCKSTEP_QOS))
-            self.odom_pubs.append(self.create_publisher(
-                Odometry, common.topic(ns, "odom"), common.TELEMETRY_QOS))
-            self.create_subscription(Controls, common.topic(ns, common.CONTROLS),
+                WheelStates, t(common.WHEEL_STATES), common.LOCKSTEP_QOS))
+            self.odom_pubs.append(self.create_publisher(Odometry, t("odom"),
+                                                        common.TELEMETRY_QOS))
+            self.joint_pubs.append(self.create_publisher(JointState, t("joint_states"),
+                                                         common.TELEMETRY_QOS))
+            self.imu_pubs.append(self.create_publisher(Imu, t("imu"), common.TELEMETRY_QOS))
+            self.info_pubs.append(self.create_publisher(
+                VehicleInfo, t("vehicle_info"), common.LATCHED_QOS))
+            self.marker_pubs.append(self.create_publisher(MarkerArray, t("force_markers"),
+                                                          common.TELEMETRY_QOS))
+            self.create_subscription(Controls, t(common.CONTROLS),
                                      lambda m, i=i: self._answer(self._controls, i, m),
                                      common.LOCKSTEP_QOS)
-            self.create_subscription(WheelTorques, common.topic(ns, common.WHEEL_TORQUES),
+            self.create_subscription(WheelTorques, t(common.WHEEL_TORQUES),
                                      lambda m, i=i: self._answer(self._torques, i, m),
                                      common.LOCKSTEP_QOS)
+            self.create_subscription(PoseWithCovarianceStamped, t("initialpose"),
+                                     lambda m, i=i: self._on_initial_pose(i, m),
+                                     common.COMMAND_QOS)
+            self.create_subscription(ViewCommand, t("view_cmd"),
+                                     lambda m, i=i: self._on_view(i, m), VIEW_QOS)
+        self._build_messages()
+        stamp0 = common.tick_time(0, self.dt_ns)
+        self.tf_static_pub.publish(TFMessage(
+            transforms=out.static_transforms(names, self._com, stamp0)))
+        for i, v in enumerate(self.sim.vehicles):
+            self.info_pubs[i].publish(out.vehicle_info(v, names[i], stamp0))
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_timer(0.05, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._started = False
+
+    # -- parameters -----------------------------------------------------------
+    def _declare(self, name):
+        """Declare one parameter with its range; a refused override is a
+        ConfigError naming it (the runner prints one line, exit 2)."""
+        default, meaning, bounds, runtime = PARAMETERS[name]
+        d = ParameterDescriptor(description=meaning, read_only=not runtime)
+        if bounds:
+            d.floating_point_range = [FloatingPointRange(from_value=bounds[0],
+                                                         to_value=bounds[1], step=0.0)]
+        try:
+            value = self.declare_parameter(name, default, d).value
+        except (InvalidParameterValueException, InvalidParameterTypeException):
+            given = self._parameter_overrides.get(name)
+            raise ConfigError(self.get_fully_qualified_name(), name,
+                              given.value if given is not None else None,
+                              _expected(name)) from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(self.get_fully_qualified_name(), name, value, _expected(name))
+        return value
+
+    def _check_parameters(self, params) -> SetParametersResult:
+        """Run-time sets: ranges and read-only are checked by rclpy from the
+        descriptors; here the rules between parameters."""
+        for prm in params:
+            if prm.name == "output_rate_hz":
+                _, reason = _output_period_reason(prm.value, self.rate_hz)
+                if reason:
+                    return SetParametersResult(
+                        successful=False, reason=f"output_rate_hz = {prm.value:g}: expected "
+                        f"{reason}")
+            if prm.type_.value == _T.PARAMETER_DOUBLE and not math.isfinite(prm.value):
+                return SetParametersResult(successful=False,
+                                           reason=f"{prm.name} = {prm.value}: not finite")
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params):
+        for prm in params:
+            if prm.name == "output_rate_hz":
+                self._out_every = _output_period_reason(prm.value, self.rate_hz)[0]
+                self._arrows_every = self._marker_period(
+                    self.get_parameter("force_arrows_rate_hz").value)
+            elif prm.name == "answer_timeout_s":
+                self.timeout_s = float(prm.value)
+            elif prm.name == "force_arrows":
+                self._set_force_arrows(bool(prm.value))
+            elif prm.name == "force_arrow_scale_m_per_n":
+                self._arrow_scale = float(prm.value)
+            elif prm.name == "force_arrows_rate_hz":
+                self._arrows_every = self._marker_period(prm.value)
+
+    def _marker_period(self, rate_hz):
+        """Ticks between markers: at most ``rate_hz``, on output ticks (so
+        the tf of the marker's stamp exists)."""
+        n = max(1, math.ceil(self.rate_hz / float(rate_hz) - 1e-9))
+        return max(1, math.ceil(n / self._out_every)) * self._out_every
+
+    def _set_force_arrows(self, on, cars=None):
+        for i in range(self.n) if cars is None else cars:
+            if self.view[i].force_arrows and not on:
+                self._delete_markers.add(i)
+            elif on:
+                self._delete_markers.discard(i)
+            self.view[i].force_arrows = on
+
+    # -- commands ---------------------------------------------------------------
+    def _on_view(self, i, m: ViewCommand):
+        v = self.view[i]
+        if m.command == ViewCommand.TOGGLE_FORCE_ARROWS:
+            self._set_force_arrows(not v.force_arrows, [i])
+        elif m.command == ViewCommand.CYCLE_CAMERA:
+            modes = out.CAMERA_MODES
+            v.camera = modes[(modes.index(v.camera) + 1) % len(modes)]
+        elif m.command == ViewCommand.TOGGLE_WHEELS:
+            v.wheels_visible = not v.wheels_visible
+        else:
+            self.get_logger().warn(f"{self._label(i)}: view_cmd {m.command} unknown, ignored",
+                                   throttle_duration_sec=2.0)
+
+    def _on_initial_pose(self, i, m: PoseWithCovarianceStamped):
+        ns = self.namespaces[i]
+        accepted = ("map", out.frame(ns, "odom"), "")
+        pose, reason = out.planar_pose(m.pose.pose, accepted, m.header.frame_id)
+        if pose is None:
+            self.resets_refused += 1
+            self.get_logger().warn(f"{self._label(i)}: initialpose refused: {reason}",
+                                   throttle_duration_sec=2.0)
+            return
+        self._pending_reset[i] = pose
+
+    def _apply_resets(self):
+        sim = self.sim
+        wheels = sim.state.wheels
+        for i, (x, y, yaw) in self._pending_reset.items():
+            sim.world.reset_vehicle(i, x, y, yaw)
+            w = self._wheels[i]
+            wheels.omega_rad_s[w] = 0.0
+            wheels.slip_long[w] = 0.0
+            wheels.slip_lat[w] = 0.0
+            sim.state.driveshaft_omega_rad_s[i] = 0.0
+            self.spin_angle_rad[w] = 0.0
+            self._imu_v[i] = 0.0
+            self._imu_tick[i] = self.tick
+            self.get_logger().info(f"{self._label(i)}: reset to x {x:.3f} m, y {y:.3f} m, "
+                                   f"yaw {yaw:.3f} rad")
+        self._pending_reset = {}
+        sim.cs = sim.world.chassis_state()
 
     # -- lockstep -------------------------------------------------------------
     def start(self):
         """Publish tick 0 (call once every node is up)."""
         if not self._started:
             self._started = True
+            self._diag_wall = time.monotonic()
             self._publish_tick()
 
     def _answer(self, box, i, m):
@@ -92,18 +374,25 @@ class WorldNode(Node):
         box[i] = m
         if self._failsafe[i] and self._controls[i] is not None and self._torques[i] is not None:
             self._failsafe[i] = False
+            self._silent[i] = []
             self.get_logger().info(f"{self._label(i)}: answers are back, lockstep resumed")
-        if all(c is not None for c in self._controls) and all(t is not None for t in self._torques):
+        if all(c is not None for c in self._controls) and \
+                all(t is not None for t in self._torques):
             self._step()
 
     def _watchdog(self):
         if not self._started or self.done:
             return
+        if any(self._failsafe) and time.monotonic() - self._diag_wall >= DIAGNOSTICS_STALLED_S:
+            self._publish_diagnostics(common.tick_time(self.tick, self.dt_ns))
         if time.monotonic() - self._waiting_since < self.timeout_s:
             return
         for i in range(self.n):
             missing = [name for name, box in (("input_mapper", self._controls),
                                               ("drivetrain", self._torques)) if box[i] is None]
+            if missing:
+                self._silent[i] = missing
+                self.failsafe_ticks[i] += 1
             if missing and not self._failsafe[i]:
                 self._failsafe[i] = True
                 self.get_logger().error(
@@ -130,7 +419,11 @@ class WorldNode(Node):
             brake[w] = t.brake_torque_nm
             refl[w] = t.reflected_inertia_kg_m2
             out_t[i] = t.output_torque_nm
-        sim.advance(angle, drive, brake, refl, out_t)
+        cs_before = sim.cs
+        wc, _ = sim.advance(angle, drive, brake, refl, out_t)
+        self._angle = angle
+        self._last_wc, self._last_cs = wc, cs_before
+        self.spin_angle_rad += sim.state.wheels.omega_rad_s * sim.dt
         if self.record:
             tel = sim.telemetry
             self.trace.append(np.concatenate([tel.fx_n, tel.fy_n, tel.fz_n,
@@ -138,59 +431,205 @@ class WorldNode(Node):
         self.tick += 1
         self._controls = [None] * self.n
         self._torques = [None] * self.n
+        if self._pending_reset:
+            self._apply_resets()
         if self.duration_s > 0 and self.tick * self.dt_ns >= self.duration_s * 1e9 - 1:
             self.done = True
             return
         self._publish_tick()
 
+    # -- outputs ----------------------------------------------------------------
+    def _build_messages(self):
+        """Messages reused every tick (rclpy serialises on publish): names,
+        frames and constant fields are set once."""
+        self._ws_msgs, self._odom_msgs, self._joint_msgs, self._imu_msgs = [], [], [], []
+        self._tf_msg = TFMessage()
+        self._joint_steer = []
+        transforms = []
+        for i, (ns, v) in enumerate(zip(self.namespaces, self.sim.vehicles)):
+            m = WheelStates()
+            m.header.frame_id = out.frame(ns, "base_link")
+            m.name = common.wheel_names(v)
+            self._ws_msgs.append(m)
+            o = Odometry()
+            o.header.frame_id = out.frame(ns, "odom")
+            o.child_frame_id = out.frame(ns, "base_link")
+            self._odom_msgs.append(o)
+            t = TransformStamped()
+            t.header.frame_id = o.header.frame_id
+            t.child_frame_id = o.child_frame_id
+            transforms.append(t)
+            spin, steer, steered = out.joint_names(v)
+            j = JointState()
+            j.name = spin + steer
+            self._joint_msgs.append(j)
+            w = self._wheels[i]
+            self._joint_steer.append(np.arange(w.start, w.stop)[steered])
+            u = Imu()
+            u.header.frame_id = out.frame(ns, "imu_link")
+            u.orientation_covariance[0::4] = [out.IMU_ORIENTATION_VARIANCE_RAD2] * 3
+            u.angular_velocity_covariance[0::4] = [out.IMU_ANGULAR_VELOCITY_VARIANCE] * 3
+            u.linear_acceleration_covariance[0::4] = [out.IMU_LINEAR_ACCELERATION_VARIANCE] * 3
+            self._imu_msgs.append(u)
+        self._tf_msg.transforms = transforms
+
     def _publish_tick(self):
         sim = self.sim
         stamp = common.tick_time(self.tick, self.dt_ns)
         self.clock_pub.publish(ClockMsg(clock=stamp))
-        speed = sim.forward_speed()
-        base = sim.base_link_position()
+        speed = sim.forward_speed().tolist()
         tel = sim.telemetry
         ws_state = sim.state.wheels
+        omega = ws_state.omega_rad_s
+        slip_long = ws_state.slip_long
+        slip_angle = slip_angle_rad(ws_state.slip_lat)
+        shaft = sim.state.driveshaft_omega_rad_s.tolist()
+        names = sim.table.names
         for i in range(self.n):
             w = self._wheels[i]
-            m = WheelStates()
+            m = self._ws_msgs[i]
             m.header.stamp = stamp
-            m.header.frame_id = f"{self.namespaces[i]}/base_link" if self.namespaces[i] else "base_link"
             m.tick = self.tick
-            m.name = self._names[i]
-            m.omega_rad_s = ws_state.omega_rad_s[w].tolist()
-            m.slip_ratio = ws_state.slip_long[w].tolist()
-            m.slip_angle_rad = slip_angle_rad(ws_state.slip_lat[w]).tolist()
+            m.omega_rad_s = omega[w].tolist()
+            m.slip_ratio = slip_long[w].tolist()
+            m.slip_angle_rad = slip_angle[w].tolist()
+            m.steer_angle_rad = self._angle[w].tolist()
             if tel is not None:
-                m.fx_n, m.fy_n, m.fz_n = tel.fx_n[w].tolist(), tel.fy_n[w].tolist(), tel.fz_n[w].tolist()
-                m.drive_torque_nm, m.brake_torque_nm = tel.drive_nm[w].tolist(), tel.brake_nm[w].tolist()
+                m.fx_n = tel.fx_n[w].tolist()
+                m.fy_n = tel.fy_n[w].tolist()
+                m.fz_n = tel.fz_n[w].tolist()
+                m.drive_torque_nm = tel.drive_nm[w].tolist()
+                m.brake_torque_nm = tel.brake_nm[w].tolist()
                 m.suspension_length_m = tel.length_m[w].tolist()
-                m.contact = [bool(x) for x in tel.contact[w]]
-                m.surface = [sim.table.names[k] for k in tel.surface_id[w]]
-            m.driveshaft_omega_rad_s = float(sim.state.driveshaft_omega_rad_s[i])
-            m.speed_m_s = float(speed[i])
+                m.contact = tel.contact[w].tolist()
+                m.surface = [names[k] for k in tel.surface_id[w].tolist()]
+            m.driveshaft_omega_rad_s = shaft[i]
+            m.speed_m_s = speed[i]
             self.state_pubs[i].publish(m)
-            self.odom_pubs[i].publish(self._odom(i, stamp, base[i]))
         self._waiting_since = time.monotonic()
+        tick = self.tick
+        if tick % self._out_every == 0:
+            self._publish_outputs(stamp)
+        if self._delete_markers:
+            for i in sorted(self._delete_markers):
+                self.marker_pubs[i].publish(out.delete_all_markers(
+                    out.frame(self.namespaces[i], "base_link"), stamp))
+            self._delete_markers.clear()
+        if tick % self._arrows_every == 0 and self._last_wc is not None \
+                and any(v.force_arrows for v in self.view):
+            self._publish_markers(stamp)
+        if tick % self._diag_every == 0 and tick > 0:
+            self._publish_diagnostics(stamp)
 
-    def _odom(self, i, stamp, base):
-        cs = self.sim.cs
-        ns = self.namespaces[i]
-        o = Odometry()
-        o.header.stamp = stamp
-        o.header.frame_id = f"{ns}/odom" if ns else "odom"
-        o.child_frame_id = f"{ns}/base_link" if ns else "base_link"
-        o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = base.tolist()
-        qx, qy, qz, qw = cs.quaternion[i].tolist()
-        o.pose.pose.orientation.x, o.pose.pose.orientation.y = qx, qy
-        o.pose.pose.orientation.z, o.pose.pose.orientation.w = qz, qw
-        R = cs.rotation[i]
-        com = self.sim.world.com_offset[i]
-        v_base = cs.velocity[i] - np.cross(cs.angular_velocity[i], R @ com)
-        v_body, w_body = R.T @ v_base, R.T @ cs.angular_velocity[i]  # twist in base_link
-        o.twist.twist.linear.x, o.twist.twist.linear.y, o.twist.twist.linear.z = v_body.tolist()
-        o.twist.twist.angular.x, o.twist.twist.angular.y, o.twist.twist.angular.z = w_body.tolist()
-        return o
+    def _publish_outputs(self, stamp):
+        """odom, /tf, joint_states and imu of every car (one vectorised pass
+        over the chassis states, then the pre-built messages are filled)."""
+        sim, cs = self.sim, self.sim.cs
+        R, omega_w = cs.rotation, cs.angular_velocity
+        base = (cs.position - np.einsum("vij,vj->vi", R, self._com)).tolist()
+        v_base = cs.velocity - cross(omega_w, np.einsum("vij,vj->vi", R, self._com))
+        v_body = np.einsum("vji,vj->vi", R, v_base).tolist()         # R^T v: twist in base_link
+        w_body = np.einsum("vji,vj->vi", R, omega_w).tolist()
+        window_s = (self.tick - self._imu_tick) * sim.dt
+        accel = np.zeros((self.n, 3))
+        moved = window_s > 0
+        accel[moved] = (cs.velocity[moved] - self._imu_v[moved]) / window_s[moved, None]
+        accel[:, 2] += self._g_m_s2                                  # a - g, g = (0, 0, -g)
+        f_body = np.einsum("vji,vj->vi", R, accel).tolist()
+        self._imu_v = cs.velocity.copy()
+        self._imu_tick[:] = self.tick
+        quat = cs.quaternion.tolist()
+        steer_window_s = (self.tick - self._steer_prev_tick) * sim.dt
+        steer_rate = ((self._angle - self._steer_prev) / steer_window_s if steer_window_s > 0
+                      else np.zeros_like(self._angle))
+        self._steer_prev, self._steer_prev_tick = self._angle, self.tick
+        omega = sim.state.wheels.omega_rad_s
+        transforms = self._tf_msg.transforms
+        for i in range(self.n):
+            (px, py, pz), (qx, qy, qz, qw) = base[i], quat[i]
+            o = self._odom_msgs[i]
+            o.header.stamp = stamp
+            pp = o.pose.pose
+            pp.position.x, pp.position.y, pp.position.z = px, py, pz
+            pp.orientation.x, pp.orientation.y, pp.orientation.z, pp.orientation.w = qx, qy, qz, qw
+            tw = o.twist.twist
+            tw.linear.x, tw.linear.y, tw.linear.z = v_body[i]
+            tw.angular.x, tw.angular.y, tw.angular.z = w_body[i]
+            self.odom_pubs[i].publish(o)
+            t = transforms[i]
+            t.header.stamp = stamp
+            tr = t.transform
+            tr.translation.x, tr.translation.y, tr.translation.z = px, py, pz
+            tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w = qx, qy, qz, qw
+            w, steered = self._wheels[i], self._joint_steer[i]
+            j = self._joint_msgs[i]
+            j.header.stamp = stamp
+            j.position = self.spin_angle_rad[w].tolist() + self._angle[steered].tolist()
+            j.velocity = omega[w].tolist() + steer_rate[steered].tolist()
+            self.joint_pubs[i].publish(j)
+            u = self._imu_msgs[i]
+            u.header.stamp = stamp
+            u.orientation.x, u.orientation.y, u.orientation.z, u.orientation.w = qx, qy, qz, qw
+            u.angular_velocity.x, u.angular_velocity.y, u.angular_velocity.z = w_body[i]
+            a = u.linear_acceleration
+            a.x, a.y, a.z = f_body[i]
+            self.imu_pubs[i].publish(u)
+        self.tf_pub.publish(self._tf_msg)
+
+    def _publish_markers(self, stamp):
+        """Arrows of the last step's forces at its contact points, in
+        base_link as the car stood when the rays were cast (so they ride
+        with the car, whatever it moved during the step)."""
+        wc, cs0, tel = self._last_wc, self._last_cs, self.sim.telemetry
+        wv = self.sim._wheel_vehicle
+        Rt = cs0.rotation.transpose(0, 2, 1).take(wv, axis=0)                  # world -> body
+        base0 = (cs0.position - np.einsum("vij,vj->vi", cs0.rotation, self._com)).take(wv, axis=0)
+        point_b = np.einsum("wij,wj->wi", Rt, wc.point - base0)
+        axes_b = np.stack([np.einsum("wij,wj->wi", Rt, a)
+                           for a in (wc.forward, wc.left, wc.normal)])
+        forces = np.stack([tel.fx_n, tel.fy_n, tel.fz_n])
+        for i in range(self.n):
+            if not self.view[i].force_arrows:
+                continue
+            w = self._wheels[i]
+            self.marker_pubs[i].publish(out.force_markers(
+                out.frame(self.namespaces[i], "base_link"), stamp, point_b[w], axes_b[:, w],
+                forces[:, w], self._arrow_scale))
+
+    def _publish_diagnostics(self, stamp):
+        now = time.monotonic()
+        wall = now - self._diag_wall
+        sim_s = (self.tick - self._diag_tick) * self.dt_ns * 1e-9
+        rtf = f"{sim_s / wall:.3f}" if wall > 0 else "nan"
+        self._diag_wall, self._diag_tick = now, self.tick
+        t_s = f"{self.tick * self.dt_ns * 1e-9:.3f}"
+        tel = self.sim.telemetry
+        speed = self.sim.forward_speed()
+        statuses = []
+        for i, (ns, v) in enumerate(zip(self.namespaces, self.sim.vehicles)):
+            w = self._wheels[i]
+            contact = int(tel.contact[w].sum()) if tel is not None else 0
+            wheels = w.stop - w.start
+            error = (f"failsafe: no answer from {', '.join(self._silent[i])}"
+                     if self._failsafe[i] else "")
+            statuses.append(out.status(
+                f"{self.get_name()}: {ns or 'car'}", v.name, error, "lockstep", [
+                    ("tick", str(self.tick)), ("sim_time_s", t_s), ("real_time_factor", rtf),
+                    ("wheels_in_contact", f"{contact}/{wheels}"),
+                    ("speed_m_s", f"{speed[i]:.3f}"),
+                    ("failsafe_ticks", str(self.failsafe_ticks[i]))]))
+        n_fail = sum(self._failsafe)
+        statuses.append(out.status(
+            self.get_name(), "car_sim", "", f"{self.n} car(s), {n_fail} in failsafe"
+            if n_fail else f"{self.n} car(s) in lockstep", [
+                ("tick", str(self.tick)), ("sim_time_s", t_s), ("real_time_factor", rtf),
+                ("rate_hz", f"{self.rate_hz:g}"),
+                ("output_rate_hz", f"{self.rate_hz / self._out_every:g}"),
+                ("cars", str(self.n))]))
+        arr = DiagnosticArray()
+        arr.header.stamp = stamp
+        arr.status = statuses
+        self.diag_pub.publish(arr)
 
     def destroy_node(self):
         self.sim.close()
