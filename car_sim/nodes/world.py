@@ -41,8 +41,9 @@ Accepted per car: ``initialpose`` (geometry_msgs/PoseWithCovarianceStamped,
 as RViz's 2D Pose Estimate sends it; frame ``map`` or the car's ``odom``,
 an empty frame read as ``map``) places the car there at rest, at unloaded
 ride height pitched to the ground, after the next step: chassis velocities,
-wheel spin, slip states and spin angles zeroed.  The driver's controls and
-the powertrain are not reset (the gear stays in).  ``view_cmd``
+wheel spin, slip states and spin angles zeroed (the wheel forces in that
+tick's ``wheel_states`` are still those of the step before).  The driver's
+controls and the powertrain are not reset (the gear stays in).  ``view_cmd``
 (car_sim_msgs/ViewCommand): TOGGLE_FORCE_ARROWS switches that car's force
 arrows; CYCLE_CAMERA and TOGGLE_WHEELS change the view state kept in
 :attr:`WorldNode.view` for a GUI (camera chase -> cockpit -> free, visual
