@@ -12,7 +12,10 @@ ROS: it turns
   (:func:`steer_from_twist`, :func:`steer_from_angle`),
 * a joystick (``sensor_msgs/Joy`` axes and buttons) into driver inputs
   (:func:`joy_to_inputs` with a :class:`JoyMapping` preset from
-  ``config/joy/``).
+  ``config/joy/``),
+* all of these, arriving at any time from any of the four sources, into one
+  command per tick (:class:`TeleopMapper`: which source is obeyed, command
+  timeout, gear choice for speed control of a manual gearbox).
 
 Conventions (REP 103): speeds in m/s along base_link x (forward), yaw rate in
 rad/s positive to the left, steer in [-1, 1] with +1 = full left.  Gear numbers
@@ -34,9 +37,14 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import NamedTuple
 
-from .model.gearbox import GEAR_NONE
-from .model.schema import param, require
+import numpy as np
+
+from .model.engine import RPM_TO_RAD_S
+from .model.gearbox import (GEAR_NONE, GearboxArrays, GearboxParams, GearboxState, RatioTable,
+                            step_gearbox)
+from .model.schema import ConfigError, param, require
 from .model.steering import SteeringParams, max_steer_angle
+from .model.vehicle import VehicleParams
 
 INT8_MAX = 127   # gear_request and shift are int8 on the wire
 
@@ -135,8 +143,10 @@ class SpeedControllerParams:
 
     kp_per_m_s: float = param("1/(m/s)", gt=0.0, default=0.5,
                               doc="throttle per m/s of speed error")
-    ki_per_m: float = param("1/m", ge=0.0, default=0.1,
-                            doc="throttle per m of integrated speed error")
+    ki_per_m: float = param("1/m", ge=0.0, default=0.3,
+                            doc="throttle per m of integrated speed error (0.3: the car "
+                                "presets settle within 5 % about 1 s after the launch "
+                                "overshoot; 0.1 took ~4 s, 0.5 overshot more)")
     brake_kp_per_m_s: float = param("1/(m/s)", gt=0.0, default=0.25,
                                     doc="brake pedal per m/s of overspeed beyond the deadband")
     brake_deadband_m_s: float = param("m/s", ge=0.0, default=0.3,
@@ -184,8 +194,9 @@ class SpeedController:
     within ``zero_speed_m_s`` of zero brakes to a stop and holds it with at
     least ``hold_brake``.  The gear request is repeated every tick (a level,
     not an edge), so one that a busy gearbox drops is taken up on the next;
-    with a manual gearbox this holds it in ``forward_gear``: speed control is
-    meant for automatic gearboxes.
+    with a manual gearbox this alone would hold it in ``forward_gear``:
+    :class:`TeleopMapper` passes the request through a :class:`GearMirror`,
+    which shifts a manual gearbox as the automatic would.
     """
 
     def __init__(self, params: SpeedControllerParams | None = None):
@@ -486,3 +497,396 @@ def load_joy_mapping(name_or_path: str | Path = "xbox") -> JoyMapping:
 
     path = resolve_preset("joy", str(name_or_path))
     return build(JoyMapping, load_yaml(path), source=str(path))
+
+
+# --- gears under speed control -------------------------------------------------
+
+class GearMirror:
+    """A copy of one vehicle's gearbox state machine, kept by the input mapper.
+
+    The powertrain steps :func:`car_sim.model.gearbox.step_gearbox` with the
+    gear request, shift and forward speed of each tick; for a manual gearbox
+    nothing else enters, so stepping the same function with the same values
+    here (:meth:`step`) gives the same engaged and target gear tick for tick,
+    without listening to ``powertrain_state`` (whose arrival relative to
+    ``wheel_states`` is not ordered across processes, so the lockstep stays
+    deterministic).  Not exact for an automatic gearbox, which also reads the
+    engine's filtered throttle; it is not needed there.
+
+    :meth:`choose` answers which gear an automatic gearbox with the preset's
+    upshift/downshift rpm and minimum time between shifts would be in (or
+    shifting into) after this tick at a given driveshaft speed: the model's
+    own automatic logic run on a copy of the mirrored state.  Requesting that
+    gear explicitly makes a manual gearbox shift as the automatic would --
+    what speed control (``cmd_vel``, ``ackermann_cmd``) needs to go faster
+    than first gear allows.
+    """
+
+    def __init__(self, gearbox: GearboxParams):
+        self.params = gearbox
+        self.manual = gearbox.mode == "manual"
+        self._ratios = RatioTable([gearbox])
+        self._arrays = GearboxArrays.of([gearbox])
+        self._automatic = GearboxArrays.of([replace(gearbox, mode="automatic")])
+        self.state = GearboxState.initial(1, 0)   # as the powertrain starts: neutral
+
+    @property
+    def gear(self) -> int:
+        """Engaged gear (0 while shifting)."""
+        return int(self.state.gear[0])
+
+    @property
+    def target(self) -> int:
+        """Gear engaged or being shifted into."""
+        return int(self.state.target[0])
+
+    def _input_rpm(self, driveshaft_omega_rad_s: float):
+        omega = np.array([driveshaft_omega_rad_s])
+        ratios = self._ratios
+
+        def input_rpm(gear):   # as car_sim.model.powertrain.Powertrain.step
+            return np.abs(omega * ratios.total_ratio(gear)) / RPM_TO_RAD_S
+        return input_rpm
+
+    def choose(self, selector: int, driveshaft_omega_rad_s: float, speed_m_s: float,
+               throttle: float, dt_s: float) -> int:
+        """The automatic's gear after this tick for ``selector`` (any forward
+        gear = D, -1 = R, 0 = N, ``GEAR_NONE`` = keep); the state is not changed."""
+        s = self.state
+        trial = GearboxState(s.gear.copy(), s.target.copy(), s.timer_s.copy(),
+                             s.since_shift_s.copy())
+        step_gearbox(trial, self._automatic, self._ratios, np.array([selector], np.int64),
+                     np.zeros(1, np.int64), np.array([throttle]),
+                     self._input_rpm(driveshaft_omega_rad_s), np.array([speed_m_s]), dt_s)
+        return int(trial.target[0])
+
+    def step(self, gear_request: int, shift: int, speed_m_s: float, dt_s: float) -> None:
+        """Advance the mirror with what the powertrain gets this tick."""
+        step_gearbox(self.state, self._arrays, self._ratios, np.array([gear_request], np.int64),
+                     np.array([shift], np.int64), np.zeros(1), self._input_rpm(0.0),
+                     np.array([speed_m_s]), dt_s)
+
+
+# --- one command per tick from every source ------------------------------------
+
+RAW_SOURCES = ("driver_inputs", "joy")            # pedals and steer as given
+SPEED_SOURCES = ("cmd_vel", "ackermann_cmd")      # a speed and a yaw rate or angle
+SOURCES = RAW_SOURCES + SPEED_SOURCES              # = the topic names
+
+
+@dataclass(frozen=True, kw_only=True)
+class TeleopParams:
+    """Tunables of :class:`TeleopMapper`; the input mapper node declares a ROS
+    parameter of the same name (``speed_control.<field>`` for the nested ones)."""
+
+    command_timeout_s: float = param(
+        "s", ge=0.0, le=3600.0, default=0.0,
+        doc="a cmd_vel / ackermann_cmd command older than this (sim time) is replaced by a "
+            "stop; 0 = a command holds until the next one (teleop_twist_keyboard publishes "
+            "only on key presses)")
+    max_speed_m_s: float = param("m/s", gt=0.0, le=150.0, default=60.0,
+                                 doc="faster commanded speeds are clamped to this")
+    max_reverse_speed_m_s: float = param("m/s", gt=0.0, le=50.0, default=10.0,
+                                         doc="faster commanded reverse speeds are clamped")
+    auto_shift: bool = param(default=True, doc="under speed control, shift a manual gearbox "
+                                               "as the preset's automatic settings would")
+    speed_control: SpeedControllerParams = param(default=SpeedControllerParams())
+
+
+def bicycle_lever(vehicle: VehicleParams) -> tuple[float, float]:
+    """``(lever_m, steering_mult)`` of the front-most forward-steered axle.
+
+    ``lever_m`` is that axle's distance ahead of the turning reference line
+    (the mean position of the unsteered axles, about which the model lays out
+    its Ackermann angles): the kinematic bicycle's wheelbase ``L`` in
+    ``yaw rate = v tan(delta) / L``, with ``delta`` the angle of a virtual
+    wheel at the centre of that axle (the AckermannDrive steering_angle).  The
+    axle turns ``steering_mult`` times the model's reference angle.
+    """
+    x_ref = vehicle.steering_reference_x()
+    for i, a in enumerate(vehicle.axles):
+        if a.steering_mult > 0.0:
+            lever = a.x_m - x_ref
+            if lever <= 0.0:
+                break
+            return lever, a.steering_mult
+    raise ConfigError(vehicle.name, "axles[*].steering_mult",
+                      [a.steering_mult for a in vehicle.axles],
+                      "an axle with steering_mult > 0 ahead of the unsteered ones "
+                      "(teleop steering by yaw rate or angle needs one)")
+
+
+@dataclass(frozen=True)
+class _SpeedTarget:
+    """A speed-type command as accepted (finite, clamped)."""
+
+    speed_m_s: float
+    tick: int                          # tick it arrived in
+    yaw_rate_rad_s: float | None = None   # cmd_vel
+    angle_rad: float | None = None        # ackermann_cmd
+    accel_m_s2: float = 0.0               # ackermann_cmd: 0 = as fast as possible
+    angle_rate_rad_s: float = 0.0         # ackermann_cmd: 0 = as fast as possible
+
+    @property
+    def neutral(self) -> bool:
+        return self.speed_m_s == 0.0 and not (self.yaw_rate_rad_s or self.angle_rad)
+
+
+def _non_finite(names: Sequence[str], values: Sequence) -> str | None:
+    bad = [f"{n} = {_fmt(v)}" for n, v in zip(names, values) if _as_float(v) is None]
+    return ", ".join(bad) if bad else None
+
+
+_TWIST_FIELDS = ("linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z")
+_ACKERMANN_FIELDS = ("speed", "steering_angle", "acceleration", "steering_angle_velocity",
+                     "jerk")
+_RAW_FIELDS = ("throttle", "brake", "clutch", "handbrake", "steer", "gear_request", "shift")
+
+
+class TeleopMapper:
+    """Every teleop source of one vehicle -> one :class:`DriverCommand` per tick.
+
+    Callbacks hand messages in as they arrive (``on_*``, each returning its
+    problems); :meth:`step` gives the command of a tick.  Sources, named by
+    their topics: ``driver_inputs`` and ``joy`` set pedals and steer directly
+    (raw); ``cmd_vel`` (yaw rate) and ``ackermann_cmd`` (road-wheel angle) set
+    a speed, which :class:`SpeedController` turns into pedals every tick, and
+    a steer from the bicycle geometry under the speed-dependent limit
+    (speed-type).
+
+    **Arbitration: the latest source to ask for something wins.**  A message
+    that asks for anything but neutral (all pedals released, steer 0, no gear
+    request or shift; or speed 0 with no turn) takes control; a neutral
+    message counts only from the source in control.  So a pad left idle on
+    the desk (joy_node repeats its message at 20 Hz) does not take the car
+    from ``cmd_vel``, teleop_twist_keyboard's stop key (a zero Twist) stops
+    the car it drives, and its zero Twist on exit does not disturb a pad that
+    has taken over.  A rejected message -- a NaN or an infinity in a used
+    field -- changes nothing: not the command, not the source in control, not
+    the command's age.
+
+    **Holding.**  A raw command holds until the source's next message.  A
+    speed-type command holds until the next one too, unless
+    ``command_timeout_s`` > 0: a command that old (in ticks of sim time, so a
+    slow or fast simulation does not change what happens) is replaced by
+    speed 0 and no turn -- the controller brakes to a stop and holds it.  The
+    default 0 suits teleop_twist_keyboard, which publishes once per key press
+    (and at the terminal's auto-repeat while a key is held) and never
+    repeats a command on its own; a source that streams (Nav2, a joystick
+    teleop at a fixed rate) should set a timeout of a few of its periods.
+
+    **Gears.**  A raw source shifts by its own gear requests and shift
+    edges.  Under speed control an automatic gearbox is put in D (or R); a
+    manual one, with ``auto_shift``, is shifted by explicit gear requests
+    chosen as its automatic settings would (:class:`GearMirror`).
+    Speed control leaves the clutch to the automatic launch clutch
+    (``clutch.auto`` in the preset).
+    """
+
+    def __init__(self, vehicle: VehicleParams, dt_s: float, params: TeleopParams | None = None,
+                 joy_mapping: JoyMapping | None = None):
+        _check_positive("dt_s", dt_s)
+        self.vehicle = vehicle
+        self.dt = dt_s
+        self.params = TeleopParams() if params is None else params
+        self.joy_mapping = JoyMapping() if joy_mapping is None else joy_mapping
+        self.n_forward = len(vehicle.gearbox.forward_ratios)
+        self.lever_m, self.steering_mult = bicycle_lever(vehicle)
+        # driveshaft speed = share-weighted mean driven-wheel speed (the
+        # model's), so rolling without slip at v it is v * sum(share / radius)
+        self.driveshaft_per_m = sum(a.drive_share / a.tire.radius_m for a in vehicle.axles)
+        self.speed = SpeedController(self.params.speed_control)
+        self.gears = GearMirror(vehicle.gearbox)
+        self.active: str | None = None
+        self._raw = {s: DriverCommand() for s in RAW_SOURCES}   # levels: no gear, no shift
+        self._joy_state = JoyState()
+        self._edges = (GEAR_NONE, 0)       # pending gear request and shift of the raw source
+        self._targets: dict[str, _SpeedTarget] = {}
+        self._setpoint_m_s: float | None = None   # speed set point after the acceleration ramp
+        self._angle_rad: float | None = None      # ackermann angle after its rate limit
+        self._timed_out = False
+        self._steer = 0.0
+
+    @property
+    def speed_setpoint_m_s(self) -> float | None:
+        """The speed the controller aimed at on the last tick (after an
+        ackermann_cmd acceleration ramp), None before speed control."""
+        return self._setpoint_m_s
+
+    def set_params(self, params: TeleopParams) -> None:
+        """New tunables from the next tick on (controller state kept)."""
+        self.params = params
+        self.speed.params = params.speed_control
+
+    # -- messages -------------------------------------------------------------
+    def on_driver_inputs(self, tick: int, throttle, brake, clutch, handbrake, steer,
+                         gear_request=GEAR_NONE, shift=0) -> list[str]:
+        values = (throttle, brake, clutch, handbrake, steer, gear_request, shift)
+        bad = _non_finite(_RAW_FIELDS, values)
+        if bad:
+            return [f"{bad}: not a finite number; command rejected, previous one kept"]
+        cmd, problems = sanitize_driver_inputs(*values, n_forward_gears=self.n_forward)
+        self._accept_raw("driver_inputs", cmd)
+        return problems
+
+    def on_joy(self, tick: int, axes: Sequence[float], buttons: Sequence[int]) -> list[str]:
+        m = self.joy_mapping
+        used = sorted({i for i in (m.steer_axis, m.throttle_axis, m.brake_axis, m.clutch_axis)
+                       if 0 <= i < len(axes)})
+        bad = _non_finite([f"axes[{i}]" for i in used], [axes[i] for i in used])
+        if bad:
+            return [f"{bad}: not a finite number; message rejected, previous command kept"]
+        cmd, self._joy_state, problems = joy_to_inputs(axes, buttons, m, self._joy_state,
+                                                       n_forward_gears=self.n_forward)
+        self._accept_raw("joy", cmd)
+        return problems
+
+    def on_twist(self, tick: int, linear: Sequence[float], angular: Sequence[float]
+                 ) -> list[str]:
+        """A geometry_msgs/Twist (``linear``, ``angular``: x, y, z) in base_link."""
+        values = tuple(linear) + tuple(angular)
+        bad = _non_finite(_TWIST_FIELDS, values)
+        if bad:
+            return [f"{bad}: not a finite number; command rejected, previous one kept"]
+        values = tuple(float(v) for v in values)
+        problems = []
+        ignored = [f"{n} = {v:g}" for n, v in zip(_TWIST_FIELDS, values)
+                   if n not in ("linear.x", "angular.z") and v != 0.0]
+        if ignored:
+            problems.append(f"{', '.join(ignored)} ignored (a car moves along x and turns "
+                            "about z only)")
+        speed = self._clamp_speed(values[0], "linear.x", problems)
+        self._accept_speed("cmd_vel", _SpeedTarget(speed, tick, yaw_rate_rad_s=values[5]))
+        return problems
+
+    def on_ackermann(self, tick: int, speed, steering_angle, acceleration=0.0,
+                     steering_angle_velocity=0.0, jerk=0.0) -> list[str]:
+        """An ackermann_msgs/AckermannDrive.  ``acceleration`` > 0 ramps the
+        speed set point at that rate, ``steering_angle_velocity`` > 0 limits
+        the angle's rate (0: as fast as the car can, as the message defines);
+        ``jerk`` is not used."""
+        values = (speed, steering_angle, acceleration, steering_angle_velocity, jerk)
+        bad = _non_finite(_ACKERMANN_FIELDS, values)
+        if bad:
+            return [f"{bad}: not a finite number; command rejected, previous one kept"]
+        speed, angle, accel, rate, _ = (float(v) for v in values)
+        problems = []
+        if accel < 0.0 or rate < 0.0:
+            negative = [f"{n} = {v:g}" for n, v in (("acceleration", accel),
+                                                    ("steering_angle_velocity", rate)) if v < 0]
+            problems.append(f"{', '.join(negative)} taken as its magnitude (the message "
+                            "defines these as magnitudes)")
+        speed = self._clamp_speed(speed, "speed", problems)
+        self._accept_speed("ackermann_cmd", _SpeedTarget(
+            speed, tick, angle_rad=angle, accel_m_s2=abs(accel), angle_rate_rad_s=abs(rate)))
+        return problems
+
+    def _clamp_speed(self, v: float, name: str, problems: list[str]) -> float:
+        lo, hi = -self.params.max_reverse_speed_m_s, self.params.max_speed_m_s
+        clamped = min(max(v, lo), hi)
+        if clamped != v:
+            problems.append(f"{name} = {v:g} m/s clamped to {clamped:g} m/s (max_speed_m_s, "
+                            "max_reverse_speed_m_s)")
+        return clamped
+
+    def _activate(self, source: str) -> None:
+        if source in SPEED_SOURCES and self.active not in SPEED_SOURCES:
+            self.speed.reset()
+            self._setpoint_m_s = None
+        if source != self.active:
+            self._angle_rad = None
+            self._edges = (GEAR_NONE, 0)
+        self.active = source
+
+    def _accept_raw(self, source: str, cmd: DriverCommand) -> None:
+        self._raw[source] = replace(cmd, gear_request=GEAR_NONE, shift=0)
+        if self.active != source:
+            if cmd == DriverCommand():
+                return          # neutral from a source not in control
+            self._activate(source)
+        gear, shift = self._edges   # edges wait for the next tick; a newer one replaces
+        self._edges = (cmd.gear_request if cmd.gear_request != GEAR_NONE else gear,
+                       cmd.shift if cmd.shift else shift)
+
+    def _accept_speed(self, source: str, target: _SpeedTarget) -> None:
+        self._targets[source] = target
+        if self.active != source:
+            if target.neutral:
+                return
+            self._activate(source)
+        self._timed_out = False
+
+    # -- the tick -------------------------------------------------------------
+    def step(self, tick: int, speed_m_s: float) -> tuple[DriverCommand, list[str]]:
+        """The command for ``tick`` given the measured forward speed of that
+        tick (WheelStates.speed_m_s).  Problems belong to the source in
+        control (:attr:`active`)."""
+        problems: list[str] = []
+        v = _as_float(speed_m_s)
+        if self.active is None:
+            cmd = DriverCommand()
+        elif self.active in RAW_SOURCES:
+            gear, shift = self._edges
+            self._edges = (GEAR_NONE, 0)
+            cmd = replace(self._raw[self.active], gear_request=gear, shift=shift)
+        else:
+            cmd = self._speed_step(self._targets[self.active], tick, speed_m_s, problems)
+        if self.gears.manual:
+            self.gears.step(cmd.gear_request, cmd.shift, 0.0 if v is None else v, self.dt)
+        self._steer = cmd.steer
+        return cmd, problems
+
+    def _speed_step(self, t: _SpeedTarget, tick: int, speed_m_s, problems: list[str]
+                    ) -> DriverCommand:
+        p = self.params
+        v = _as_float(speed_m_s)
+        v_geom = 0.0 if v is None else v      # for limits; the controller brakes on None
+        target, yaw, angle = t.speed_m_s, t.yaw_rate_rad_s, t.angle_rad
+        age_s = (tick - t.tick) * self.dt
+        if p.command_timeout_s > 0.0 and age_s > p.command_timeout_s:
+            if not self._timed_out:
+                problems.append(f"no command for {age_s:.3g} s (command_timeout_s = "
+                                f"{p.command_timeout_s:g} s): stopping")
+                self._timed_out = True
+            target = 0.0
+            yaw = None if yaw is None else 0.0
+            angle = None if angle is None else 0.0
+
+        if self._setpoint_m_s is None:
+            self._setpoint_m_s = v_geom
+        if t.accel_m_s2 > 0.0:
+            step = t.accel_m_s2 * self.dt
+            self._setpoint_m_s += min(max(target - self._setpoint_m_s, -step), step)
+        else:
+            self._setpoint_m_s = target
+
+        limit = max_steer_angle_rad(self.vehicle.steering, v_geom) * self.steering_mult
+        if yaw is not None:
+            # The commanded speed sets the curvature: the path asked for, not
+            # the yaw rate at whatever speed the car has reached so far.
+            steer, more = steer_from_twist(target, yaw, self.lever_m, limit,
+                                           previous=self._steer)
+        else:
+            if t.angle_rate_rad_s > 0.0:
+                if self._angle_rad is None:
+                    self._angle_rad = self._steer * limit
+                step = t.angle_rate_rad_s * self.dt
+                self._angle_rad += min(max(angle - self._angle_rad, -step), step)
+            else:
+                self._angle_rad = angle
+            steer, more = steer_from_angle(self._angle_rad, limit, previous=self._steer)
+        problems += more
+
+        sc = self.speed.step(self._setpoint_m_s, speed_m_s, self.dt)
+        problems += sc.problems
+        gear = sc.gear_request
+        if self.gears.manual and p.auto_shift and gear != GEAR_NONE:
+            # Shift points from the road speed (the driveshaft speed of
+            # wheels rolling without slip), not the driven wheels' speed: a
+            # launch with wheelspin would otherwise upshift early and shift
+            # back down once the tyres grip.  And throttle 0 for the
+            # automatic's logic, i.e. no kick-down: that is a driver asking
+            # for power; the controller saturates on every acceleration.
+            gear = self.gears.choose(gear, v_geom * self.driveshaft_per_m, v_geom, 0.0,
+                                     self.dt)
+        return DriverCommand(sc.throttle, sc.brake, 0.0, 0.0, steer, gear, 0)

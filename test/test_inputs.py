@@ -1,5 +1,7 @@
 """Teleop -> driver inputs (car_sim.inputs): range checks, speed control,
-steering from curvature, joystick mapping.  No ROS."""
+steering from curvature, joystick mapping, arbitration between sources,
+command timeout, gears under speed control.  No ROS (the gear tests step
+the offline pipeline)."""
 
 import math
 import subprocess
@@ -7,6 +9,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from car_sim.inputs import (DriverCommand, JoyMapping, JoyState, SpeedController,
@@ -476,3 +479,211 @@ def test_joy_state_is_returned_for_the_next_message():
     cmd, state, _ = joy_to_inputs(axes_with(rt=-1.0), press(A))
     assert isinstance(state, JoyState) and state.command == cmd
     assert state.buttons[A] == 1 and RT in state.axes_moved
+
+
+# --- TeleopMapper: arbitration, holding, timeout --------------------------------
+
+DT = 0.002
+
+
+@pytest.fixture(scope="module")
+def mx5():
+    from car_sim.config import load_vehicle
+    return load_vehicle("mx5_nd")
+
+
+def mapper(vehicle, **params):
+    from car_sim.inputs import TeleopMapper, TeleopParams
+    return TeleopMapper(vehicle, DT, TeleopParams(**params))
+
+
+def test_mapper_is_neutral_until_a_source_speaks(mx5):
+    m = mapper(mx5)
+    cmd, problems = m.step(0, 0.0)
+    assert cmd == DriverCommand() and problems == [] and m.active is None
+
+
+def test_raw_inputs_hold_and_their_edges_apply_once(mx5):
+    """driver_inputs: the pedals hold until the next message; a shift or gear
+    request is applied on one tick only."""
+    m = mapper(mx5)
+    assert m.on_driver_inputs(0, 0.5, 0.0, 0.0, 0.0, 0.25, GEAR_NONE, 1) == []
+    first, _ = m.step(0, 0.0)
+    second, _ = m.step(1, 0.0)
+    assert (first.throttle, first.steer, first.shift) == (0.5, 0.25, 1)
+    assert (second.throttle, second.steer, second.shift) == (0.5, 0.25, 0)
+    assert m.active == "driver_inputs"
+
+
+def test_the_latest_source_asking_for_something_wins(mx5):
+    """cmd_vel drives; an idle pad (neutral Joy) does not take over, a pressed
+    trigger does; then a zero Twist (not in control) is ignored, a non-zero
+    one takes the car back, and a zero Twist from cmd_vel in control stops it."""
+    m = mapper(mx5)
+    idle = [0.0] * 8
+    idle[2] = idle[5] = 1.0
+    pressed = list(idle)
+    pressed[5] = -1.0
+    m.on_twist(0, (5.0, 0, 0), (0, 0, 0))
+    assert m.active == "cmd_vel"
+    m.on_joy(1, idle, [0] * 11)
+    assert m.active == "cmd_vel"
+    m.on_joy(2, pressed, [0] * 11)
+    assert m.active == "joy" and m.step(2, 0.0)[0].throttle == 1.0
+    m.on_twist(3, (0, 0, 0), (0, 0, 0))
+    assert m.active == "joy"
+    m.on_twist(4, (5.0, 0, 0), (0, 0, 0))
+    assert m.active == "cmd_vel"
+    m.on_twist(5, (0, 0, 0), (0, 0, 0))
+    cmd, _ = m.step(5, 3.0)
+    assert m.active == "cmd_vel" and cmd.throttle == 0.0 and cmd.brake > 0.0
+
+
+@pytest.mark.parametrize("send", [
+    lambda m: m.on_twist(9, (math.nan, 0, 0), (0, 0, 0)),
+    lambda m: m.on_twist(9, (5.0, 0, 0), (0, 0, math.inf)),
+    lambda m: m.on_ackermann(9, math.nan, 0.1),
+    lambda m: m.on_ackermann(9, 5.0, 0.1, -math.inf),
+    lambda m: m.on_driver_inputs(9, 0.5, math.nan, 0, 0, 0),
+    lambda m: m.on_joy(9, [math.nan, 0, 1.0, 0, 0, -1.0], [0] * 11),
+], ids=["twist-nan", "twist-inf", "ackermann-nan", "ackermann-accel-inf", "inputs-nan",
+        "joy-nan-steer-axis"])
+def test_a_non_finite_command_changes_nothing(mx5, send):
+    """Rejected with one problem saying so: the source in control, its
+    command and the command's age (the timeout still runs) stay as they were."""
+    m = mapper(mx5, command_timeout_s=0.1)
+    m.on_twist(0, (5.0, 0, 0), (0, 0, 0.2))
+    problems = send(m)
+    assert len(problems) == 1 and "not a finite number" in problems[0]
+    assert "rejected" in problems[0]
+    assert m.active == "cmd_vel"
+    cmd, problems = m.step(10, 0.0)           # 20 ms after the command: still driving
+    assert cmd.throttle > 0.0 and cmd.steer > 0.0 and problems == []
+    cmd, problems = m.step(51, 0.0)           # 102 ms: timed out although a message came
+    assert cmd.throttle == 0.0 and cmd.steer == 0.0 and "command_timeout_s" in problems[0]
+
+
+def test_a_nan_in_an_unused_joy_axis_is_not_a_rejection(mx5):
+    m = mapper(mx5)
+    axes = [0.0, math.nan, 1.0, math.nan, 0.0, -1.0]   # axes 1 and 3 are not mapped
+    assert m.on_joy(0, axes, [0] * 11) == []
+    assert m.step(0, 0.0)[0].throttle == 1.0
+
+
+def test_speed_command_holds_without_timeout_and_stops_after_one(mx5):
+    """Default (no timeout): a single Twist drives for as long as the run
+    lasts (teleop_twist_keyboard sends one per key press).  With
+    command_timeout_s = 0.5 the command expires 0.5 s of sim time after it
+    arrived: throttle off, brake on, steer centred, reported once."""
+    held = mapper(mx5)
+    held.on_twist(0, (10.0, 0, 0), (0, 0, 0.1))
+    cmd, problems = held.step(100_000, 5.0)        # 200 s later
+    assert cmd.throttle > 0.0 and cmd.steer > 0.0 and problems == []
+
+    m = mapper(mx5, command_timeout_s=0.5)
+    m.on_twist(0, (10.0, 0, 0), (0, 0, 0.1))
+    assert m.step(250, 5.0)[0].throttle > 0.0       # exactly 0.5 s: not yet
+    cmd, problems = m.step(251, 5.0)
+    assert (cmd.throttle, cmd.steer) == (0.0, 0.0) and cmd.brake > 0.0
+    assert len(problems) == 1 and "no command for" in problems[0]
+    assert m.step(252, 5.0)[1] == []                # reported once
+    m.on_twist(300, (10.0, 0, 0), (0, 0, 0))        # a new command revives it
+    assert m.step(300, 5.0)[0].throttle > 0.0
+
+
+def test_twist_steer_is_the_bicycle_angle_of_the_commanded_curvature(mx5):
+    """steer * limit(v) * steering_mult = atan(L w / v_cmd), L = front axle to
+    the rear axle (the MX-5's 2.310 m wheelbase)."""
+    m = mapper(mx5)
+    assert m.lever_m == pytest.approx(2.310) and m.steering_mult == 1.0
+    m.on_twist(0, (8.0, 0, 0), (0, 0, 0.4))
+    cmd, _ = m.step(0, 6.0)
+    limit = max_steer_angle_rad(mx5.steering, 6.0)
+    assert cmd.steer * limit == pytest.approx(math.atan(2.310 * 0.4 / 8.0))
+
+
+def test_ackermann_angle_rate_and_acceleration_limits(mx5):
+    """steering_angle_velocity 0.5 rad/s: the angle reaches 0.1 rad in 0.2 s;
+    acceleration 2 m/s^2: the set point climbs 2 m/s per second from the
+    measured speed to the commanded one."""
+    m = mapper(mx5)
+    m.on_ackermann(0, 6.0, 0.1, acceleration=2.0, steering_angle_velocity=0.5)
+    limit = max_steer_angle_rad(mx5.steering, 1.0)
+    cmd, _ = m.step(0, 1.0)
+    assert cmd.steer * limit == pytest.approx(0.5 * DT)
+    assert m.speed_setpoint_m_s == pytest.approx(1.0 + 2.0 * DT)
+    for k in range(1, 500):
+        cmd, _ = m.step(k, 1.0)
+    assert cmd.steer * limit == pytest.approx(0.1)
+    assert m.speed_setpoint_m_s == pytest.approx(1.0 + 2.0 * 500 * DT)
+    m.on_ackermann(500, 6.0, 0.1)                   # 0 = as fast as possible
+    m.step(500, 1.0)
+    assert m.speed_setpoint_m_s == 6.0
+
+
+def test_out_of_range_and_unusable_fields_are_clamped_or_ignored_and_reported(mx5):
+    m = mapper(mx5)
+    problems = m.on_twist(0, (1000.0, 0.5, 0), (0, 0, 0))
+    assert any("linear.x = 1000 m/s clamped to 60 m/s" in p for p in problems)
+    assert any("linear.y = 0.5 ignored" in p for p in problems)
+    m.step(0, 0.0)
+    assert m.speed_setpoint_m_s == 60.0
+    problems = m.on_ackermann(1, -50.0, 0.0, acceleration=-1.0)
+    assert any("clamped to -10 m/s" in p for p in problems)
+    assert any("acceleration = -1 taken as its magnitude" in p for p in problems)
+    problems = m.on_ackermann(2, 5.0, 2.0)           # beyond any steering limit
+    assert problems == []
+    cmd, problems = m.step(2, 5.0)
+    assert cmd.steer == 1.0 and "clamped" in problems[0]
+    problems = m.on_driver_inputs(3, 1.5, 0, 0, 0, -2.0)
+    assert m.step(3, 0.0)[0].throttle == 1.0 and len(problems) == 2
+
+
+# --- GearMirror: a manual gearbox shifted under speed control -------------------
+
+def _drive_offline(preset, target_m_s, seconds, **params):
+    """OfflineSim with a TeleopMapper, as the node graph does per tick.
+    Returns (speeds, mapper's mirror gear, powertrain gear) per tick."""
+    from car_sim.inputs import TeleopMapper, TeleopParams
+    from car_sim.model.vehicle_set import DriverInputs
+    from car_sim.sim.offline import OfflineSim
+
+    sim = OfflineSim([preset], "flat")
+    try:
+        m = TeleopMapper(sim.vehicles[0], sim.dt, TeleopParams(**params))
+        m.on_twist(0, (target_m_s, 0, 0), (0, 0, 0))
+        inp = DriverInputs.neutral(1)
+        out = []
+        for k in range(round(seconds / sim.dt)):
+            v = float(sim.forward_speed()[0])
+            cmd, _ = m.step(k, v)
+            for f in ("throttle", "brake", "clutch", "handbrake", "steer"):
+                getattr(inp, f)[:] = getattr(cmd, f)
+            inp.gear_request[:], inp.shift[:] = cmd.gear_request, cmd.shift
+            sim.step(inp)
+            g = sim.state.powertrain.gearbox
+            out.append((v, m.gears.gear, m.gears.target, int(g.gear[0]), int(g.target[0])))
+        return np.array(out)
+    finally:
+        sim.close()
+
+
+def test_gear_mirror_tracks_the_powertrain_and_shifts_a_manual_box_to_20_m_s():
+    """Skyline (manual): the mirror's engaged and target gear equal the
+    powertrain's every tick, the box is shifted up, and 20 m/s is reached
+    (+-5 %) -- beyond first gear's ~18.8 m/s (7600 rpm, total ratio
+    2.957 * 4.444, 0.31 m wheels)."""
+    first_gear_top = 7600 * 2 * math.pi / 60 / (2.957 * 4.444) * 0.31
+    assert first_gear_top == pytest.approx(18.78, abs=0.01)
+    run_ = _drive_offline("skyline_2000gtr", 20.0, 8.0)
+    assert np.array_equal(run_[:, 1], run_[:, 3]) and np.array_equal(run_[:, 2], run_[:, 4])
+    assert run_[:, 3].max() == 2
+    assert np.all(np.abs(run_[-500:, 0] - 20.0) <= 1.0)
+
+
+def test_without_auto_shift_speed_control_stays_in_first_gear():
+    """The same with auto_shift off: first gear only, and the car stays below
+    first gear's top speed (the shift is what reaches 20 m/s)."""
+    run_ = _drive_offline("skyline_2000gtr", 20.0, 8.0, auto_shift=False)
+    assert set(run_[:, 3]) <= {0, 1}
+    assert run_[:, 0].max() < 18.8
