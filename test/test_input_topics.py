@@ -242,15 +242,16 @@ def test_twist_stamped_from_another_participant_is_detected_and_obeyed():
         keys.step(tick, pub, stamped)
 
     try:
-        trace = run(7.0, lambda n: None, script)
+        trace = run(7.5, lambda n: None, script)
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-    assert keys.t_press is not None and keys.t_press < 2.0, keys.t_press
+    # the switch takes two looks at the graph, 0.5 s of wall time apart
+    assert keys.t_press is not None and keys.t_press < 3.0, keys.t_press
     assert any("now subscribed as geometry_msgs/msg/TwistStamped" in text
                for _, text in trace.logs)
-    assert_holds_speed_and_heading(trace, 10.0, keys.t_press + 3.5, 7.0, YAW_BOUND_RAD)
+    assert_holds_speed_and_heading(trace, 10.0, keys.t_press + 3.5, 7.5, YAW_BOUND_RAD)
 
 
 # --- (b) ackermann_cmd -----------------------------------------------------------
@@ -317,8 +318,9 @@ def joy(axes=None, buttons=None):
 
 def test_joy_xbox_trigger_accelerates_and_the_stick_steers_plus_left():
     """joy_node at 20 Hz, xbox mapping: A shifts into first, the right
-    trigger pressed accelerates the car, the left stick pushed left (+axis)
-    gives a positive (left, REP 103) yaw rate, pushed right a negative one."""
+    trigger pressed accelerates the car, the left stick pushed a quarter
+    left (+axis) gives a positive (left, REP 103) yaw rate while the car
+    coasts, pushed a quarter right a negative one."""
     from sensor_msgs.msg import Joy
 
     def script(tick, pub):
@@ -327,17 +329,17 @@ def test_joy_xbox_trigger_accelerates_and_the_stick_steers_plus_left():
         t = tick * DT
         axes = [0.0] * XBOX_AXES
         axes[LT] = 1.0
-        axes[RT] = -1.0 if 0.5 <= t < 2.5 else 1.0     # full throttle, then released
-        axes[STICK_X] = 0.5 if 2.5 <= t < 3.5 else (-0.5 if 3.5 <= t else 0.0)
+        axes[RT] = -1.0 if 0.5 <= t < 1.5 else 1.0     # full throttle, then released
+        axes[STICK_X] = 0.25 if 2.5 <= t < 3.5 else (-0.25 if 3.5 <= t else 0.0)
         buttons = [0] * XBOX_BUTTONS
         buttons[BUTTON_A] = 1 if 0.2 <= t < 0.3 else 0   # one press: neutral -> first
         pub.publish(joy(axes, buttons))
 
     trace = run(4.5, lambda n: n.create_publisher(Joy, "joy", 10), script)
     assert 1 in trace.gears
-    before, after = trace.window(0.4, 0.5), trace.window(2.4, 2.5)
+    before, after = trace.window(0.4, 0.5), trace.window(1.4, 1.5)
     assert abs(before["speed"]).max() < 0.1
-    assert after["speed"].min() > 5.0            # ~2 s of full throttle in first
+    assert after["speed"].min() > 3.0            # ~1 s of full throttle in first
     left, right = trace.window(3.0, 3.5), trace.window(4.0, 4.5)
     assert left["yaw_rate"].min() > 0.05
     assert right["yaw_rate"].max() < -0.05

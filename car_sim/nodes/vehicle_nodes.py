@@ -28,7 +28,8 @@ they match; a best-effort publisher does not):
     offers that (checked every 0.5 s; a command sent before the switch is
     lost).  One process can hold only one type per topic: a publisher in the
     same process (same ROS context) must be of the type subscribed, so set
-    ``cmd_vel_type`` there.
+    ``cmd_vel_type`` there.  A TwistStamped's header is not used (its stamp
+    is the sender's clock, not sim time).
 ``ackermann_cmd`` (ackermann_msgs/AckermannDriveStamped)
     drive.speed [m/s] and drive.steering_angle [rad] (virtual front wheel).
 
@@ -349,6 +350,9 @@ class InputMapperNode(_VehicleNode):
             return
         offered = {i.topic_type for i in self.get_publishers_info_by_topic(topic)}
         other = TwistStamped if self._cmd_vel_msg is Twist else Twist
+        if offered >= set(_TYPE_NAMES.values()):
+            self._warn(CMD_VEL, [f"publishers of both Twist and TwistStamped: only "
+                                 f"{_TYPE_NAMES[self._cmd_vel_msg]} is received"])
         if offered != {_TYPE_NAMES[other]}:
             return
         if self._cmd_vel_auto:
@@ -378,7 +382,7 @@ class InputMapperNode(_VehicleNode):
             if problems:
                 self._warn(self.mapper.active or "input_mapper", problems)
             values = [getattr(cmd, k) for k in _INPUT_FIELDS]
-            if not all(math.isfinite(x) for x in values):   # never reached: the mapper checks
+            if not all(math.isfinite(x) for x in values):   # a guard: the mapper refuses NaN
                 self.get_logger().error(f"non-finite command {cmd} replaced by full brake",
                                         throttle_duration_sec=WARN_THROTTLE_S)
                 values = [0.0, 1.0, 0.0, 0.0, 0.0]
