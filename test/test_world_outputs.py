@@ -382,7 +382,8 @@ def test_force_markers_only_while_switched_on_by_parameter_or_view_command():
     """Off by default; the parameter switches them on (at 20 Hz of sim
     time, 3 arrows per wheel: Fx red, Fy green, Fz blue from the contact
     point, F x scale long) and off (DELETEALL); then a ViewCommand does the
-    same for the car."""
+    same for the car.  Camera and wheel view commands change only the view
+    state."""
     v = load_vehicle("skyline_2000gtr")
     probes, toggles = [], {}
 
@@ -392,9 +393,12 @@ def test_force_markers_only_while_switched_on_by_parameter_or_view_command():
         probes.append(p)
         return probes
 
+    views = []
+
     def on_tick(world):
         k = world.tick
         for name, at in (("param_on", 150), ("param_off", 300), ("view_on", 400),
+                         ("camera", 450), ("camera_again", 460), ("wheels", 470),
                          ("view_off", 600)):
             if k >= at and name not in toggles:
                 toggles[name] = k
@@ -403,10 +407,18 @@ def test_force_markers_only_while_switched_on_by_parameter_or_view_command():
                                                           value=name == "param_on")])
                     assert res[0].successful
                 else:
-                    probes[0].view.publish(ViewCommand(command=ViewCommand.TOGGLE_FORCE_ARROWS))
+                    command = {"camera": ViewCommand.CYCLE_CAMERA,
+                               "camera_again": ViewCommand.CYCLE_CAMERA,
+                               "wheels": ViewCommand.TOGGLE_WHEELS}.get(
+                                   name, ViewCommand.TOGGLE_FORCE_ARROWS)
+                    probes[0].view.publish(ViewCommand(command=command))
+        views[:] = [world.view[0]]
 
     run_composed(GraphConfig(duration_s=1.6, drive=DRIVE), extra_nodes=extra, on_tick=on_tick)
     got = probes[0].got
+    # the other two view commands are kept as view state (for a GUI)
+    assert (views[0].camera, views[0].wheels_visible, views[0].force_arrows) == (
+        "free", False, False)                                   # chase -> cockpit -> free
     ws = got["/wheel_states"]
     arrays = got["/force_markers"]
     adds = [a for a in arrays if a.markers[0].action == Marker.ADD]
@@ -532,7 +544,7 @@ def test_run_time_parameter_sets_refused_with_a_reason():
         world = WorldNode(context=context)
         descriptor = world.describe_parameter("rate_hz")
         assert descriptor.read_only and descriptor.floating_point_range[0].to_value == 10000.0
-        for prm, why in ((Parameter("output_rate_hz", value=300.0), "divisor"),
+        for prm, why in ((Parameter("output_rate_hz", value=300.0), "rate_hz / n"),
                          (Parameter("rate_hz", value=250.0), "read-only"),
                          (Parameter("force_arrow_scale_m_per_n", value=-1.0), "")):
             (res,) = world.set_parameters([prm])

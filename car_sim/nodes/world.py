@@ -101,12 +101,13 @@ PARAMETERS = {
     "duration_s": (0.0, "stop after this sim time (0 = run) [s]", (0.0, 1e9), False),
     "record": (False, "keep per-tick telemetry in memory", None, False),
     "trace_file": ("", "save that telemetry (.npy) at the end", None, False),
-    "output_rate_hz": (100.0, "rate of odom, tf, joint_states, imu [Hz]; divides rate_hz; "
-                       "0 = every tick", (0.0, 10000.0), True),
+    "output_rate_hz": (100.0, "rate of odom, tf, joint_states, imu [Hz]: rate_hz / n for a "
+                       "whole n, 0 = every tick", (0.0, 10000.0), True),
     "force_arrows": (False, "publish per-wheel force arrows (every car)", None, True),
     "force_arrow_scale_m_per_n": (5e-4, "force arrow length per newton [m/N]", (1e-6, 0.1),
                                   True),
-    "force_arrows_rate_hz": (20.0, "force arrow rate [Hz] of sim time", (0.1, 10000.0), True),
+    "force_arrows_rate_hz": (20.0, "force arrow rate [Hz] of sim time (at most, on output "
+                             "ticks)", (0.1, 10000.0), True),
 }
 
 
@@ -134,8 +135,8 @@ def _output_period_reason(output_rate_hz, rate_hz):
     ratio = rate_hz / output_rate_hz
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * ratio:
-        return None, (f"a divisor of rate_hz ({rate_hz:g} Hz), e.g. {rate_hz / 5:g}, or 0 "
-                      "for every tick")
+        return None, (f"rate_hz / n for a whole n ({rate_hz:g}, {rate_hz / 2:g}, "
+                      f"{rate_hz / 5:g} ... Hz), or 0 for every tick")
     return n, ""
 
 
