@@ -1,0 +1,23 @@
+"""Recording the graph into rosbag2 bags (SPEC §5) and tools for bags.
+
+:mod:`.writer` writes a bag directory (pure: mcap + yaml, no rclpy),
+:mod:`.bag` reads its summary and repairs a bag whose recorder was killed,
+:mod:`.node` is the recorder node, :mod:`.cli` the ``car-sim record`` and
+``car-sim bag`` subcommands.  The names below are imported on first use, so
+importing this package (the CLI does) loads neither rclpy nor mcap.
+"""
+
+_EXPORTS = {
+    "BagWriter": "writer", "qos_dict": "writer",
+    "bag_info": "bag", "format_info": "bag", "repair": "bag", "format_repair": "bag",
+    "RecorderNode": "node",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        import importlib
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

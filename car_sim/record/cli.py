@@ -1,0 +1,119 @@
+"""``car-sim record`` and ``car-sim bag info|repair``.
+
+``record`` runs the recorder node alone in this process until Ctrl-C or
+SIGTERM, then finalises the bag (summary and ``metadata.yaml``); a refused
+output directory is one line and exit code 2, a write error during the
+recording exit code 1 with the bag left repairable.
+"""
+
+from __future__ import annotations
+
+import json
+
+from ..model.schema import ConfigError
+
+
+def _cmd_record(args) -> int:
+    import os
+
+    from . import writer as bagwriter
+
+    if args.chunk_size_kib is not None and not (1 <= args.chunk_size_kib <= 1 << 20):
+        raise ConfigError("--chunk-size-kib", "", args.chunk_size_kib, "[1, 1048576] KiB")
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")   # as car-sim run
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    from ..nodes.common import StopSignals
+    from .node import RecorderNode
+
+    chunk = (args.chunk_size_kib * 1024 if args.chunk_size_kib is not None
+             else bagwriter.DEFAULT_CHUNK_SIZE)
+    rclpy.init()
+    # SIGINT/SIGTERM as a flag: an exception raised inside a callback could
+    # stop the MCAP writer half way through a record
+    stop = StopSignals()
+    node = None
+    summary = None
+    try:
+        node = RecorderNode(args.output, topics_regex=args.topics, overwrite=args.overwrite,
+                            compression=args.compression, chunk_size=chunk,
+                            flush_period_s=args.flush_period_s,
+                            clock="wall" if args.wall_time else "sim",
+                            include_hidden=args.include_hidden)
+        executor = EventsExecutor()
+        executor.add_node(node)
+        # spin_once in a loop: EventsExecutor.spin() did not dispatch for a
+        # lone node here (see car_sim/nodes/common.py)
+        while rclpy.ok() and not stop:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            summary = node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        stop.restore()
+    if summary is None:
+        return 1
+    print(f"bag {summary['path']}: {summary['messages']} messages on "
+          f"{len(summary['topics'])} topics", flush=True)
+    if summary["error"]:
+        print(f"car-sim: error: {summary['error']}", flush=True)
+        return 1
+    return 0
+
+
+def _cmd_bag_info(args) -> int:
+    from .bag import bag_info, format_info
+
+    info = bag_info(args.bag)
+    print(json.dumps(info, indent=2) if args.json else format_info(info))
+    return 0
+
+
+def _cmd_bag_repair(args) -> int:
+    from .bag import format_repair, repair
+
+    result = repair(args.bag, keep_damaged=not args.discard_damaged)
+    print(json.dumps(result, indent=2) if args.json else format_repair(result))
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("record", help="record topics of the running graph into a rosbag2 "
+                       "MCAP bag until Ctrl-C/SIGTERM")
+    p.add_argument("output", help="bag directory to create")
+    p.add_argument("--topics", default=None, metavar="REGEX",
+                   help="record only topics matching this regular expression (default: all)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing bag directory")
+    p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
+                   help="chunk compression (default zstd)")
+    p.add_argument("--chunk-size-kib", type=int, default=None,
+                   help="uncompressed chunk size [KiB] (default 1024)")
+    p.add_argument("--flush-period-s", type=float, default=1.0,
+                   help="end the chunk in progress this often [s, wall]; bounds what a killed "
+                   "recorder loses (default 1)")
+    p.add_argument("--wall-time", action="store_true",
+                   help="log at wall time instead of /clock sim time")
+    p.add_argument("--include-hidden", action="store_true",
+                   help="also record hidden topics (a name part starting with '_')")
+    p.set_defaults(func=_cmd_record)
+
+    p = sub.add_parser("bag", help="inspect or repair a recorded bag")
+    bsub = p.add_subparsers(dest="bag_command", metavar="ACTION")
+    bsub.required = True
+    q = bsub.add_parser("info", help="duration, start/end, size, per-topic type and count")
+    q.add_argument("bag", help="bag directory")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=_cmd_bag_info)
+    q = bsub.add_parser("repair", help="rebuild a bag whose recorder was killed from its "
+                        "complete chunks (summary and metadata.yaml)")
+    q.add_argument("bag", help="bag directory")
+    q.add_argument("--discard-damaged", action="store_true",
+                   help="do not keep the damaged original as <file>.damaged")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=_cmd_bag_repair)

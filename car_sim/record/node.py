@@ -1,0 +1,320 @@
+"""The recorder node: every topic of the graph (or those matching a regular
+expression) into a rosbag2 MCAP bag, as the bytes came off the wire.
+
+Subscriptions are raw (no deserialisation on the hot path) and reliable
+with KEEP_ALL history when every publisher offers reliable, so the reader
+side never drops a sample; durability follows the publishers (transient
+local when they all offer it), so latched topics such as ``/tf_static`` and
+``vehicle_info`` arrive even if they were published before the recorder
+started.  Topics are discovered when the node starts -- in a composed graph
+the graph's nodes already exist then, so nothing of tick 0 is missed -- and
+again every ``discovery_period_s`` for topics that appear later.
+
+Time: the log time of every message is sim time, the latest ``/clock``
+received (a ``/clock`` message is logged at its own time); the publish time
+is the message's header stamp where its first field is a ``std_msgs/Header``
+or a ``builtin_interfaces/Time``, else the log time.  ``clock="wall"`` logs
+at wall time instead, for graphs without ``/clock``.
+
+A write error (full disk, removed directory) stops the recording with one
+error in the log and :attr:`RecorderNode.error` set; the other nodes of the
+process go on.  :meth:`RecorderNode.close` (also called by
+``destroy_node``) takes what is still queued in the subscriptions, ends the
+MCAP file and writes ``metadata.yaml``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+import struct
+import time
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..model.schema import ConfigError
+from . import writer as bagwriter
+
+CLOCK_TOPIC = "/clock"
+_PLAIN, _STAMPED, _CLOCK = 0, 1, 2
+_STAMP_FIRST_FIELDS = ("std_msgs/Header", "builtin_interfaces/Time")
+
+
+def message_class(type_name: str):
+    """The Python class of ``pkg/msg/Type`` (None if not installed)."""
+    pkg, _, name = type_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def stamp_ns(data: bytes) -> int | None:
+    """The time at the start of a CDR message whose first field is a Time
+    (or a Header, which starts with one): int32 sec, uint32 nanosec after
+    the 4-byte encapsulation header; bit 0 of its second byte = little
+    endian."""
+    if len(data) < 12:
+        return None
+    sec, nsec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def _policy_name(policy) -> str:
+    # rclpy's enum names lower-cased are rmw's spellings (keep_last,
+    # best_effort, transient_local, manual_by_topic, unknown, ...)
+    return getattr(policy, "name", str(policy)).lower()
+
+
+def offered_qos(profile) -> dict:
+    """A publisher's QoS (from ``get_publishers_info_by_topic``) in
+    rosbag2's metadata form."""
+    return bagwriter.qos_dict(
+        history=_policy_name(profile.history), depth=profile.depth,
+        reliability=_policy_name(profile.reliability),
+        durability=_policy_name(profile.durability),
+        deadline_ns=profile.deadline.nanoseconds, lifespan_ns=profile.lifespan.nanoseconds,
+        liveliness=_policy_name(profile.liveliness),
+        liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+
+
+def request_qos(offers) -> QoSProfile:
+    """The subscription QoS that matches every offer and loses nothing the
+    offers can deliver: reliable unless one publisher is best effort,
+    transient local only if all are (a transient-local reader does not
+    match a volatile writer), KEEP_ALL so the reader's queue never
+    overwrites a sample."""
+    reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                   for o in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL, depth=1000,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def _hidden(name: str) -> bool:
+    return any(part.startswith("_") for part in name.split("/"))
+
+
+class RecorderNode(Node):
+    """Records topics into a bag directory (see the module docstring).
+
+    ``topics_regex``: a regular expression a topic name must match
+    (``re.search``), None for every topic.  Hidden topics (a name part
+    starting with ``_``) are left out unless ``include_hidden``."""
+
+    def __init__(self, output_dir: str, topics_regex: str | None = None,
+                 overwrite: bool = False, compression: str = "zstd",
+                 chunk_size: int = bagwriter.DEFAULT_CHUNK_SIZE, flush_period_s: float = 1.0,
+                 discovery_period_s: float = 0.5, clock: str = "sim",
+                 include_hidden: bool = False, node_name: str = "recorder", **kwargs):
+        if clock not in ("sim", "wall"):
+            raise ConfigError("recorder", "clock", clock, "sim or wall")
+        try:
+            self._regex = re.compile(topics_regex) if topics_regex else None
+        except re.error as exc:
+            raise ConfigError("recorder", "topics", topics_regex,
+                              f"a regular expression ({exc})") from None
+        if not (0.0 < flush_period_s <= 3600.0):
+            raise ConfigError("recorder", "flush_period_s", flush_period_s, "(0, 3600] s")
+        # the bag first: a refused directory raises before a node exists
+        self.writer = bagwriter.BagWriter(output_dir, overwrite=overwrite,
+                                          compression=compression, chunk_size=chunk_size)
+        super().__init__(node_name, **kwargs)
+        self.output_dir = self.writer.dir
+        self.include_hidden = include_hidden
+        self.wall_clock = clock == "wall"
+        self.error: str | None = None
+        self.received: dict[str, int] = {}
+        self.first_wall = None
+        self.last_wall = None
+        self._clock_ns = 0
+        self._subs = {}            # topic -> Subscription
+        self._kind = {}            # topic -> _PLAIN / _STAMPED / _CLOCK
+        self._recorded = set()     # topics written to the bag (/clock may only drive time)
+        self._skipped = set()
+        self._since_flush = 0
+        self._closed = False
+        self._summary = None
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.discover()
+        self.create_timer(discovery_period_s, self.discover, clock=steady)
+        self.create_timer(flush_period_s, self._flush, clock=steady)
+        self.get_logger().info(f"recording to {self.output_dir}")
+
+    # -- discovery --------------------------------------------------------------
+    def wanted(self, topic: str) -> bool:
+        if _hidden(topic) and not self.include_hidden:
+            return False
+        return self._regex is None or bool(self._regex.search(topic))
+
+    def discover(self):
+        """Subscribe to every wanted topic that has a publisher and is not
+        subscribed yet (and to ``/clock`` for the time, recorded or not)."""
+        if self._closed or self.error:
+            return
+        for name, types in self.get_topic_names_and_types():
+            if name in self._subs or name in self._skipped:
+                continue
+            record = self.wanted(name)
+            if not record and name != CLOCK_TOPIC:
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue   # only subscribers so far: the offered QoS is not known yet
+            self._subscribe(name, types, infos, record)
+
+    def _subscribe(self, name, types, infos, record):
+        log = self.get_logger()
+        if len(types) > 1:
+            log.warning(f"{name} carries several types {types}; recording {types[0]}")
+        msg_type = types[0]
+        cls = message_class(msg_type)
+        if cls is None:
+            log.warning(f"{name}: type {msg_type} is not installed here; not recorded")
+            self._skipped.add(name)
+            return
+        if name == CLOCK_TOPIC and msg_type == "rosgraph_msgs/msg/Clock":
+            kind = _CLOCK
+        else:
+            first = next(iter(cls.get_fields_and_field_types().values()), "")
+            kind = _STAMPED if first in _STAMP_FIRST_FIELDS else _PLAIN
+        if record:
+            try:
+                self.writer.add_topic(name, msg_type, [offered_qos(i.qos_profile) for i in infos],
+                                      type_hash=str(infos[0].topic_type_hash or "") or None)
+            except ConfigError as exc:      # no .msg definition installed
+                log.warning(f"{name}: {exc}; not recorded")
+                self._skipped.add(name)
+                return
+            except OSError as exc:
+                self._fail(exc)
+                return
+            self._recorded.add(name)
+            self.received[name] = 0
+        self._kind[name] = kind
+        self._subs[name] = self.create_subscription(
+            cls, name, lambda data, t=name: self._on_message(t, data),
+            request_qos([i.qos_profile for i in infos]), raw=True)
+
+    # -- messages ----------------------------------------------------------------
+    def _on_message(self, topic: str, data: bytes):
+        if self._closed or self.error:
+            return
+        kind = self._kind[topic]
+        if self.wall_clock:
+            log_ns = time.time_ns()
+            if kind == _CLOCK:
+                self._clock_ns = stamp_ns(data) or self._clock_ns
+        elif kind == _CLOCK:
+            t = stamp_ns(data)
+            if t is not None:
+                self._clock_ns = t
+            log_ns = self._clock_ns
+        else:
+            log_ns = self._clock_ns
+        if topic not in self._recorded:
+            return
+        pub_ns = stamp_ns(data) if kind != _PLAIN else None
+        try:
+            self.writer.write(topic, data, log_ns, log_ns if pub_ns is None else pub_ns)
+        except OSError as exc:
+            self._fail(exc)
+            return
+        self.received[topic] += 1
+        self._since_flush += 1
+        now = time.monotonic()
+        if self.first_wall is None:
+            self.first_wall = now
+        self.last_wall = now
+
+    def _flush(self):
+        """End the chunk in progress so that a killed recorder loses at most
+        the last ``flush_period_s`` of messages (and at most one chunk)."""
+        if self._since_flush == 0 or self._closed or self.error:
+            return
+        try:
+            self.writer.flush()
+            self._since_flush = 0
+        except OSError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: OSError):
+        if self.error is None:
+            self.error = (f"bag {self.output_dir}: {exc.strerror or exc}; recording stopped "
+                          f"after {self.writer.message_count} messages (the bag can be "
+                          "recovered with 'car-sim bag repair')")
+            self.get_logger().error(self.error)
+
+    def ready(self) -> bool:
+        """Every wanted topic of the graph that has a publisher now is
+        subscribed and matched to all of its publishers (a discovery pass
+        first).  A launcher waits for this before the first tick, so that
+        nothing of tick 0 is missed.  True once recording has stopped."""
+        if self._closed or self.error:
+            return True
+        self.discover()
+        for name, _types in self.get_topic_names_and_types():
+            if name in self._skipped or not (self.wanted(name) or name == CLOCK_TOPIC):
+                continue
+            n_pub = self.count_publishers(name)
+            if n_pub == 0:
+                continue
+            sub = self._subs.get(name)
+            if sub is None or sub.get_publisher_count() < n_pub:
+                return False
+        return True
+
+    def caught_up(self) -> bool:
+        """Take and write everything the subscriptions hold right now; True
+        when nothing was left (call it in a loop with ``spin_once`` after
+        the last tick, then :meth:`close`)."""
+        return self._drain() == 0
+
+    # -- end ---------------------------------------------------------------------
+    def _drain(self) -> int:
+        """Write what the subscriptions hold but the executor has not
+        dispatched yet (the graph may stop right after the last publish);
+        returns how many messages that was."""
+        taken_count = 0
+        for topic, sub in list(self._subs.items()):
+            while not self._closed and not self.error:
+                try:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                except RuntimeError:   # rclpy's InvalidHandle / RCLError: shut down already
+                    break
+                if taken is None:
+                    break
+                taken_count += 1
+                self._on_message(topic, taken[0])
+        return taken_count
+
+    def close(self) -> dict:
+        """Finalise the bag; returns a summary (idempotent)."""
+        if self._summary is not None:
+            return self._summary
+        self._drain()
+        self._closed = True
+        try:
+            self.writer.close()
+        except OSError as exc:
+            self._fail(exc)
+        wall = (self.last_wall - self.first_wall) if self.first_wall is not None else 0.0
+        self._summary = {
+            "path": self.output_dir, "messages": self.writer.message_count,
+            "topics": {t: self.writer.topics[t]["count"] for t in sorted(self.writer.topics)},
+            "error": self.error, "wall_s": wall,
+        }
+        if self.error is None:
+            self.get_logger().info(f"bag {self.output_dir}: {self.writer.message_count} messages "
+                                   f"on {len(self.writer.topics)} topics")
+        return self._summary
+
+    def destroy_node(self):
+        self.close()
+        super().destroy_node()
