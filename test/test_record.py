@@ -923,3 +923,11 @@ def test_repair_keeps_exactly_the_chunks_before_a_cut_or_a_corruption(tmp_path):
     assert result["files"][0]["rebuilt"] is False and result["message_count"] == 600
     assert path.read_bytes() == blob
     assert check_rosbag2_metadata(src)["message_count"] == 600
+
+
+def test_a_bad_topic_expression_is_refused_before_anything_is_created(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "car_sim.cli", "record", str(tmp_path / "b"),
+                          "--topics", "(unclosed"], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and run.stderr.count("\n") == 1
+    assert "regular expression" in run.stderr
+    assert not (tmp_path / "b").exists()

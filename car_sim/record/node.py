@@ -16,6 +16,13 @@ is the message's header stamp where its first field is a ``std_msgs/Header``
 or a ``builtin_interfaces/Time``, else the log time.  ``clock="wall"`` logs
 at wall time instead, for graphs without ``/clock``.
 
+Loss: in one process (composed) nothing -- the tests count every topic at
+500 Hz with 1 and 10 cars.  A killed recorder loses the chunk it was still
+filling (at most ``chunk_size`` bytes of messages and at most the last
+``flush_period_s``, whichever is less) and whatever DDS had delivered but
+the executor had not dispatched; what reached the file survives the process
+(not a power cut: there is no fsync).
+
 A write error (full disk, removed directory) stops the recording with one
 error in the log and :attr:`RecorderNode.error` set; the other nodes of the
 process go on.  :meth:`RecorderNode.close` (also called by
@@ -121,6 +128,8 @@ class RecorderNode(Node):
                               f"a regular expression ({exc})") from None
         if not (0.0 < flush_period_s <= 3600.0):
             raise ConfigError("recorder", "flush_period_s", flush_period_s, "(0, 3600] s")
+        if not (0.0 < discovery_period_s <= 60.0):
+            raise ConfigError("recorder", "discovery_period_s", discovery_period_s, "(0, 60] s")
         # the bag first: a refused directory raises before a node exists
         self.writer = bagwriter.BagWriter(output_dir, overwrite=overwrite,
                                           compression=compression, chunk_size=chunk_size)

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import errno
 import os
-import shutil
 
 import yaml
 
@@ -144,17 +143,18 @@ def prepare_dir(bag_dir: str, overwrite: bool) -> str:
                               "a path that does not exist yet (or --overwrite)")
         if not os.path.isdir(bag_dir):
             raise ConfigError("bag", "output", bag_dir, "a directory to overwrite, not a file")
-        names = os.listdir(bag_dir)
-        foreign = [n for n in names if not _is_bag_file(n)]
+        names = sorted(os.listdir(bag_dir))
+        foreign = [n for n in names if not _is_bag_file(os.path.join(bag_dir, n))]
         if foreign:
             raise ConfigError("bag", "output", bag_dir,
                               f"a bag directory to overwrite (it holds {foreign[0]!r})")
-        for n in names:
-            p = os.path.join(bag_dir, n)
-            if os.path.isdir(p) and not os.path.islink(p):
-                shutil.rmtree(p)
-            else:
-                os.remove(p)
+        try:
+            for n in names:
+                os.remove(os.path.join(bag_dir, n))
+        except OSError as exc:
+            raise ConfigError("bag", "output", bag_dir,
+                              f"a bag directory that can be cleared ({exc.strerror or exc})"
+                              ) from None
         return bag_dir
     try:
         os.makedirs(bag_dir)
@@ -164,7 +164,12 @@ def prepare_dir(bag_dir: str, overwrite: bool) -> str:
     return bag_dir
 
 
-def _is_bag_file(name: str) -> bool:
+def _is_bag_file(path: str) -> bool:
+    """A file a bag directory holds: metadata.yaml, an .mcap file, or what
+    writing and repairing leave (``.tmp``, ``.repairing``, ``.damaged``)."""
+    name = os.path.basename(path)
+    if not os.path.isfile(path) or os.path.islink(path):
+        return False
     return name in (METADATA_FILE, METADATA_FILE + ".tmp") or ".mcap" in name
 
 
@@ -230,7 +235,11 @@ class BagWriter:
         self._schemas: dict[str, int] = {}     # type -> schema id
         self._start_ns = None
         self._end_ns = None
-        self._file = _DirectFile(self.path)
+        try:
+            self._file = _DirectFile(self.path)
+        except OSError as exc:
+            raise ConfigError("bag", "output", self.path,
+                              f"a file that can be created ({exc.strerror or exc})") from None
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[compression]
         self._mcap = Writer(self._file, chunk_size=int(chunk_size), compression=kind,
