@@ -1,7 +1,7 @@
 """The node graph in lockstep (SPEC §3): in one process on the
 EventsExecutor, a drive programme gives the same wheel forces and wheel
-speeds, tick for tick and bit for bit, as the offline pipeline stepping the
-same model and world directly -- the proof that every node answers for the
+speeds, engine rpm and gear, tick for tick and bit for bit, as the offline
+pipeline stepping the same model and world directly -- the proof that every node answers for the
 tick it was asked about and nothing arrives late or twice."""
 
 import numpy as np
@@ -27,7 +27,9 @@ def offline_trace(vehicles, ticks):
         inp.shift[:] = p["shift"]
         sim.step(inp)
         t = sim.telemetry
-        out.append(np.concatenate([t.fx_n, t.fy_n, t.fz_n, sim.state.wheels.omega_rad_s]))
+        pt = sim.state.powertrain
+        out.append(np.concatenate([t.fx_n, t.fy_n, t.fz_n, sim.state.wheels.omega_rad_s,
+                                   pt.rpm, pt.gearbox.gear.astype(float)]))
     sim.close()
     return np.array(out)
 
@@ -41,14 +43,16 @@ def test_composed_graph_matches_the_offline_pipeline_tick_for_tick():
     ref = offline_trace(cfg.vehicles, result["ticks"])
     assert graph.shape == ref.shape
     assert np.array_equal(graph, ref)
-    # and the programme really drove: wheels spun up, forces were large
-    assert np.abs(ref[:, -8:]).max() > 20.0 and np.abs(ref[:, :8]).max() > 1000.0
+    # and the programme really drove: wheels spun up, forces were large, the
+    # engines revved and the first car went through first and second gear
+    assert np.abs(ref[:, 24:32]).max() > 20.0 and np.abs(ref[:, :8]).max() > 1000.0
+    assert ref[:, 32:34].max() > 5000.0 and set(ref[:, 34]) >= {0.0, 1.0, 2.0}
 
 
 def test_one_process_per_node_gives_the_same_telemetry_as_composed(tmp_path):
     """The same programme with one process per node (the world and three
     nodes per car: 7 processes here) and composed in one process: identical
-    wheel forces and speeds tick for tick -- placement does not change the
+    wheel forces, wheel speeds, rpm and gear tick for tick -- placement does not change the
     numbers (SPEC §3)."""
     from car_sim.launch import run_processes
 
@@ -59,5 +63,5 @@ def test_one_process_per_node_gives_the_same_telemetry_as_composed(tmp_path):
     processes = np.load(trace_file)
     cfg.record_trace = True
     composed = np.array(run_composed(cfg)["trace"])
-    assert processes.shape == composed.shape == (1000, 32)
+    assert processes.shape == composed.shape == (1000, 36)
     assert np.array_equal(processes, composed)

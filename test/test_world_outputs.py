@@ -242,8 +242,9 @@ def spin_until(executor, done, timeout_s):
 
 def test_diagnostics_error_names_the_silent_nodes_in_failsafe():
     """The world alone: nobody answers, every tick is a failsafe tick, and
-    the diagnostics (from the wall-clock watchdog, as ticks come slowly)
-    say ERROR naming both silent nodes."""
+    the diagnostics say ERROR naming the silent node: the first of the
+    chain (input mapper -> powertrain -> drivetrain), whose silence keeps
+    the others from answering."""
     context = rclpy.Context()
     rclpy.init(context=context)
     world = probe = executor = None
@@ -259,7 +260,8 @@ def test_diagnostics_error_names_the_silent_nodes_in_failsafe():
         assert spin_until(executor, lambda: len(diags) >= 1, 10.0)
         car, world_status = diags[0].status
         assert car.level == DiagnosticStatus.ERROR
-        assert "input_mapper" in car.message and "drivetrain" in car.message
+        assert "input_mapper" in car.message
+        assert "powertrain" not in car.message and "drivetrain" not in car.message
         assert int({kv.key: kv.value for kv in car.values}["failsafe_ticks"]) >= 1
         assert "1 in failsafe" in world_status.message
         assert world.tick >= 1

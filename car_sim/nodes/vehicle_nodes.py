@@ -247,6 +247,7 @@ class InputMapperNode(_VehicleNode):
                 "ackermann_cmd leave the clutch pedal released and cannot pull away")
         self.inputs = ModelInputs.neutral(1, brake=0.0)
         self._last_tick = -1
+        self._answer = None
         self._loggers = {}
         self.pub = self.create_publisher(Controls, common.CONTROLS, common.LOCKSTEP_QOS)
         self.create_subscription(WheelStates, common.WHEEL_STATES, self.on_tick,
@@ -368,6 +369,8 @@ class InputMapperNode(_VehicleNode):
     # -- the tick ---------------------------------------------------------------
     def on_tick(self, ws: WheelStates):
         if ws.tick <= self._last_tick:
+            if ws.tick == self._last_tick and self._answer is not None:
+                self.pub.publish(self._answer)   # a repeated tick: the same answer again
             return
         self._last_tick = ws.tick
         i = self.inputs
@@ -402,6 +405,7 @@ class InputMapperNode(_VehicleNode):
         m.steer = float(self.inputs.steer[0])
         m.steer_angle_rad = float(c.steer_angle_rad[0])
         m.wheel_angle_rad = c.wheel_angle_rad.tolist()
+        self._answer = m
         self.pub.publish(m)
 
 
@@ -413,26 +417,24 @@ class PowertrainNode(_VehicleNode):
         self._controls = {}
         self._states = {}
         self._done = -1
+        self._answer = None
         self.pub = self.create_publisher(PowertrainState, common.POWERTRAIN_STATE,
                                          common.LOCKSTEP_QOS)
         self.create_subscription(Controls, common.CONTROLS, self.on_controls, common.LOCKSTEP_QOS)
         self.create_subscription(WheelStates, common.WHEEL_STATES, self.on_states,
                                  common.LOCKSTEP_QOS)
-        self.create_subscription(WheelTorques, common.WHEEL_TORQUES, self.on_torques,
-                                 common.LOCKSTEP_QOS)
 
     def on_controls(self, m):
-        self._controls[m.tick] = m
-        self._try(m.tick)
+        if m.tick > self._done:
+            self._controls[m.tick] = m
+            self._try(m.tick)
 
     def on_states(self, m):
-        self._states[m.tick] = m
-        self._try(m.tick)
-
-    def on_torques(self, m: WheelTorques):
-        # traction control's cut, computed by the drivetrain for tick k, is
-        # used from tick k + 1 on (as in the offline pipeline)
-        self.state.tcs_scale[:] = m.throttle_scale
+        if m.tick == self._done and self._answer is not None:
+            self.pub.publish(self._answer)   # a repeated tick: the same answer again
+        elif m.tick > self._done:
+            self._states[m.tick] = m
+            self._try(m.tick)
 
     def _try(self, tick):
         if tick <= self._done or tick not in self._controls or tick not in self._states:
@@ -443,6 +445,9 @@ class PowertrainNode(_VehicleNode):
                 del d[k]
         self._done = tick
         self.state.driveshaft_omega_rad_s[:] = ws.driveshaft_omega_rad_s
+        # traction control's cut, computed by the drivetrain for tick k - 1 and
+        # relayed by the world with tick k (as in the offline pipeline)
+        self.state.tcs_scale[:] = ws.throttle_scale
         out = self.vs.step_powertrain(self.state, controls_from_msg(c), _A([ws.speed_m_s]),
                                       self.dt)
         s = self.state.powertrain
@@ -461,6 +466,7 @@ class PowertrainNode(_VehicleNode):
         m.total_ratio = float(out.total_ratio[0])
         m.output_torque_nm = float(out.output_torque_nm[0])
         m.reflected_inertia_kg_m2 = float(out.reflected_inertia_kg_m2[0])
+        self._answer = m
         self.pub.publish(m)
 
 
@@ -471,6 +477,7 @@ class DrivetrainNode(_VehicleNode):
         super().__init__("drivetrain", **kwargs)
         self._inbox = {"c": {}, "p": {}, "w": {}}
         self._done = -1
+        self._answer = None
         self.pub = self.create_publisher(WheelTorques, common.WHEEL_TORQUES, common.LOCKSTEP_QOS)
         self.create_subscription(Controls, common.CONTROLS,
                                  lambda m: self._put("c", m), common.LOCKSTEP_QOS)
@@ -480,9 +487,13 @@ class DrivetrainNode(_VehicleNode):
                                  lambda m: self._put("w", m), common.LOCKSTEP_QOS)
 
     def _put(self, kind, m):
-        self._inbox[kind][m.tick] = m
         tick = m.tick
-        if tick <= self._done or not all(tick in box for box in self._inbox.values()):
+        if tick <= self._done:
+            if tick == self._done and kind == "w" and self._answer is not None:
+                self.pub.publish(self._answer)   # a repeated tick: the same answer again
+            return
+        self._inbox[kind][tick] = m
+        if not all(tick in box for box in self._inbox.values()):
             return
         c, p, ws = (self._inbox[k].pop(tick) for k in ("c", "p", "w"))
         for box in self._inbox.values():
@@ -502,6 +513,7 @@ class DrivetrainNode(_VehicleNode):
         m.reflected_inertia_kg_m2 = refl.tolist()
         m.output_torque_nm = p.output_torque_nm
         m.throttle_scale = float(self.state.tcs_scale[0])
+        self._answer = m
         self.pub.publish(m)
 
 

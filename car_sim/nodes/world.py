@@ -3,10 +3,20 @@ and the owner of simulated time.
 
 Each tick k it publishes ``/clock`` and every vehicle's ``wheel_states``
 (stamped for k), then waits until every vehicle has answered ``controls``
-and ``wheel_torques`` for tick k, and steps to k+1.  A vehicle whose
-answers do not come within ``answer_timeout_s`` (wall clock) is driven in
-failsafe for that tick -- no drive torque, full brake, wheels straight --
-with one error naming the silent node; lockstep resumes when it answers.
+(input mapper), ``powertrain_state`` and ``wheel_torques`` (drivetrain) for
+tick k, and steps to k+1.  If answers are missing after ``resend_s`` the
+tick's ``wheel_states`` go out again (a node that missed them -- while
+discovery settles at start-up, say -- answers then; the others answer a
+repeated tick again from their cache, so nothing is computed twice).
+
+A vehicle whose answers do not come within ``answer_timeout_s`` (wall
+clock) goes to failsafe -- no drive torque, full brake, wheels straight --
+with one error naming the silent node: the first of input mapper,
+powertrain, drivetrain in the chain whose answer is missing (the ones after
+it wait for it).  The world then stops waiting for that car and keeps the
+others in lockstep, paced at real time while any car is in failsafe; as
+soon as the silent node is heard from again the car is waited for again,
+and with its first complete answer it leaves failsafe (one info line).
 
 Standard outputs (SPEC §4; frames and joint names in
 :mod:`car_sim.nodes.world_outputs`), per car in its namespace:
@@ -61,7 +71,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -72,7 +82,8 @@ from sensor_msgs.msg import Imu, JointState
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
-from car_sim_msgs.msg import Controls, VehicleInfo, ViewCommand, WheelStates, WheelTorques
+from car_sim_msgs.msg import (Controls, PowertrainState, VehicleInfo, ViewCommand, WheelStates,
+                              WheelTorques)
 
 from ..model.fastmath import cross
 from ..model.schema import ConfigError
@@ -98,6 +109,10 @@ PARAMETERS = {
     "rate_hz": (500.0, "physics and lockstep rate [Hz]", (10.0, 10000.0), False),
     "answer_timeout_s": (2.0, "wall time to wait for a car's answers [s]", (0.001, 3600.0),
                          True),
+    "recorders": (0, "recorders (or other subscribers) to wait for on every lockstep topic "
+                  "before the first tick", (0, 100), False),
+    "resend_s": (0.25, "wall time after which a tick's wheel_states go out again [s]",
+                 (0.001, 3600.0), True),
     "duration_s": (0.0, "stop after this sim time (0 = run) [s]", (0.0, 1e9), False),
     "record": (False, "keep per-tick telemetry in memory", None, False),
     "trace_file": ("", "save that telemetry (.npy) at the end", None, False),
@@ -172,6 +187,8 @@ class WorldNode(Node):
         self.rate_hz = rate_hz
         self.dt_ns = int(round(1e9 / rate_hz))
         self.timeout_s = float(p["answer_timeout_s"])
+        self.resend_s = float(p["resend_s"])
+        self.recorders = int(p["recorders"])
         self.duration_s = float(p["duration_s"])
         self.trace_file = str(p["trace_file"])
         self.record = bool(p["record"]) or bool(self.trace_file)
@@ -183,11 +200,17 @@ class WorldNode(Node):
         first = np.searchsorted(self.sim._wheel_vehicle, np.arange(self.n + 1))
         self._wheels = [slice(int(a), int(b)) for a, b in zip(first[:-1], first[1:])]
         self._controls = [None] * self.n
+        self._pt = [None] * self.n
         self._torques = [None] * self.n
         self._failsafe = [False] * self.n
         self._silent = [[] for _ in range(self.n)]
         self.failsafe_ticks = [0] * self.n
+        self.resent_ticks = 0
+        self._tcs = [1.0] * self.n      # traction control's throttle scale, relayed
         self._waiting_since = time.monotonic()
+        self._resent_at = self._waiting_since
+        self._pace_timer = None
+        self._next_paced_step = 0.0
 
         # Outputs' state: wheel angles applied in the last step, spin angles,
         # and what the IMU and steer rates difference against.
@@ -236,6 +259,9 @@ class WorldNode(Node):
             self.create_subscription(Controls, t(common.CONTROLS),
                                      lambda m, i=i: self._answer(self._controls, i, m),
                                      common.LOCKSTEP_QOS)
+            self.create_subscription(PowertrainState, t(common.POWERTRAIN_STATE),
+                                     lambda m, i=i: self._answer(self._pt, i, m),
+                                     common.LOCKSTEP_QOS)
             self.create_subscription(WheelTorques, t(common.WHEEL_TORQUES),
                                      lambda m, i=i: self._answer(self._torques, i, m),
                                      common.LOCKSTEP_QOS)
@@ -261,7 +287,9 @@ class WorldNode(Node):
         ConfigError naming it (the runner prints one line, exit 2)."""
         default, meaning, bounds, runtime = PARAMETERS[name]
         d = ParameterDescriptor(description=meaning, read_only=not runtime)
-        if bounds:
+        if bounds and isinstance(default, int) and not isinstance(default, bool):
+            d.integer_range = [IntegerRange(from_value=bounds[0], to_value=bounds[1], step=1)]
+        elif bounds:
             d.floating_point_range = [FloatingPointRange(from_value=bounds[0],
                                                          to_value=bounds[1], step=0.0)]
         try:
@@ -370,37 +398,98 @@ class WorldNode(Node):
             self._diag_wall = time.monotonic()
             self._publish_tick()
 
+    # the answer boxes in the order of the chain, with the node that fills each
+    def _chain(self):
+        return (("input_mapper", self._controls), ("powertrain", self._pt),
+                ("drivetrain", self._torques))
+
+    def _ready(self, i):
+        return (self._controls[i] is not None and self._pt[i] is not None
+                and self._torques[i] is not None)
+
     def _answer(self, box, i, m):
-        if m.tick != self.tick or self.done:
-            return  # a late answer for a tick already stepped (failsafe), or early
+        if self.done:
+            return
+        if self._failsafe[i] and self._silent[i] and box is self._chain_box(self._silent[i][0]):
+            # the silent node is heard from again: wait for this car from now on
+            self._silent[i] = []
+        if m.tick != self.tick:
+            return  # a late answer for a tick already stepped (failsafe), or a repeat
         box[i] = m
-        if self._failsafe[i] and self._controls[i] is not None and self._torques[i] is not None:
+        if not self._ready(i):
+            return
+        if self._failsafe[i]:
             self._failsafe[i] = False
             self._silent[i] = []
-            self.get_logger().info(f"{self._label(i)}: answers are back, lockstep resumed")
-        if all(c is not None for c in self._controls) and \
-                all(t is not None for t in self._torques):
-            self._step()
+            self.get_logger().info(f"{self._label(i)}: answers are back, lockstep resumed "
+                                   f"at tick {self.tick}")
+        self._maybe_step()
+
+    def _chain_box(self, name):
+        return dict(self._chain())[name]
+
+    def _waited_for(self, i):
+        """A car is waited for unless it is in failsafe with its silent node
+        still silent."""
+        return not (self._failsafe[i] and self._silent[i])
+
+    def _maybe_step(self):
+        if not all(self._ready(i) for i in range(self.n) if self._waited_for(i)):
+            return
+        if any(self._failsafe):
+            if time.monotonic() < self._next_paced_step - 2e-4:
+                return   # the pacing timer steps
+        self._step()
+
+    def _paced(self):
+        """While a car is in failsafe the world keeps real time: one tick per
+        tick length of wall time, once the cars in lockstep have answered."""
+        if not any(self._failsafe) or self.done:
+            if self._pace_timer is not None:
+                self._pace_timer.cancel()
+                self.destroy_timer(self._pace_timer)
+                self._pace_timer = None
+            return
+        self._maybe_step()
 
     def _watchdog(self):
         if not self._started or self.done:
             return
         if any(self._failsafe) and time.monotonic() - self._diag_wall >= DIAGNOSTICS_STALLED_S:
             self._publish_diagnostics(common.tick_time(self.tick, self.dt_ns))
-        if time.monotonic() - self._waiting_since < self.timeout_s:
+        now = time.monotonic()
+        waiting = now - self._waiting_since
+        if waiting >= self.resend_s and now - self._resent_at >= self.resend_s and \
+                waiting < self.timeout_s:
+            self._resend()
+        if waiting < self.timeout_s:
             return
+        entered = False
         for i in range(self.n):
-            missing = [name for name, box in (("input_mapper", self._controls),
-                                              ("drivetrain", self._torques)) if box[i] is None]
-            if missing:
-                self._silent[i] = missing
-                self.failsafe_ticks[i] += 1
-            if missing and not self._failsafe[i]:
+            if self._ready(i) or not self._waited_for(i):
+                continue
+            missing = [name for name, box in self._chain() if box[i] is None]
+            self._silent[i] = missing[:1]
+            if not self._failsafe[i]:
                 self._failsafe[i] = True
+                entered = True
                 self.get_logger().error(
-                    f"{self._label(i)}: no answer from {', '.join(missing)} for tick {self.tick} "
-                    f"within {self.timeout_s:g} s: failsafe (no drive, full brake)")
+                    f"{self._label(i)}: no answer from {missing[0]} for tick {self.tick} "
+                    f"within {self.timeout_s:g} s: failsafe (no drive, full brake); "
+                    "the other cars go on")
+        if entered and self._pace_timer is None:
+            self._pace_timer = self.create_timer(
+                self.dt_ns * 1e-9, self._paced, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._step()
+
+    def _resend(self):
+        """The current tick's wheel_states again, to the cars still missing
+        an answer (their nodes answer a repeated tick from their cache)."""
+        self._resent_at = time.monotonic()
+        for i in range(self.n):
+            if not self._ready(i) and self._waited_for(i):
+                self.state_pubs[i].publish(self._ws_msgs[i])
+                self.resent_ticks += 1
 
     def _label(self, i):
         return f"/{self.namespaces[i]}" if self.namespaces[i] else "/"
@@ -413,9 +502,15 @@ class WorldNode(Node):
         for i in range(self.n):
             w = self._wheels[i]
             c, t = self._controls[i], self._torques[i]
-            if c is None or t is None:  # failsafe for this car
+            if not self._ready(i):  # failsafe for this car
+                if not self._failsafe[i]:
+                    self._failsafe[i] = True
+                    self._silent[i] = [name for name, box in self._chain()
+                                       if box[i] is None][:1]
+                self.failsafe_ticks[i] += 1
                 brake[w] = sim.vehicles[i].brakes.max_torque_nm
                 continue
+            self._tcs[i] = t.throttle_scale
             angle[w] = c.wheel_angle_rad
             drive[w] = t.drive_torque_nm
             brake[w] = t.brake_torque_nm
@@ -428,11 +523,21 @@ class WorldNode(Node):
         self.spin_angle_rad += sim.state.wheels.omega_rad_s * sim.dt
         if self.record:
             tel = sim.telemetry
+            # rpm and gear as the powertrain answered them (NaN in failsafe)
+            pt = [(p.rpm, float(p.gear)) if p is not None else (math.nan, math.nan)
+                  for p in self._pt]
             self.trace.append(np.concatenate([tel.fx_n, tel.fy_n, tel.fz_n,
-                                              sim.state.wheels.omega_rad_s]))
+                                              sim.state.wheels.omega_rad_s,
+                                              np.array(pt).T.ravel()]))
         self.tick += 1
         self._controls = [None] * self.n
+        self._pt = [None] * self.n
         self._torques = [None] * self.n
+        # the next paced step is due one tick length after the last was due
+        # (so timer jitter does not slow the pace), but never far behind now
+        now, dt = time.monotonic(), self.dt_ns * 1e-9
+        self._next_paced_step = (max(self._next_paced_step + dt, now - 0.05)
+                                 if any(self._failsafe) else now + dt)
         if self._pending_reset:
             self._apply_resets()
         if self.duration_s > 0 and self.tick * self.dt_ns >= self.duration_s * 1e9 - 1:
@@ -507,6 +612,7 @@ class WorldNode(Node):
                 m.surface = [names[k] for k in tel.surface_id[w].tolist()]
             m.driveshaft_omega_rad_s = shaft[i]
             m.speed_m_s = speed[i]
+            m.throttle_scale = self._tcs[i]
             self.state_pubs[i].publish(m)
         self._waiting_since = time.monotonic()
         tick = self.tick
@@ -638,30 +744,71 @@ class WorldNode(Node):
         super().destroy_node()
 
 
+ANSWERS = ("/" + common.CONTROLS, "/" + common.POWERTRAIN_STATE, "/" + common.WHEEL_TORQUES)
+
+
 def endpoints_matched(world: WorldNode) -> bool:
     """Every vehicle's wheel_states has its 3 subscribers (input mapper,
-    powertrain, drivetrain) and both answer topics have a publisher."""
-    if any(pub.get_subscription_count() < 3 for pub in world.state_pubs):
+    powertrain, drivetrain) and each answer topic has a publisher.  (Links
+    between the other nodes may still be settling: a tick one of them
+    misses is sent again after ``resend_s``.)  With ``recorders`` = r, also
+    r more subscribers on /clock, wheel_states and every answer topic (a
+    recorder in another process, so that it misses nothing of tick 0)."""
+    r = world.recorders
+    if any(pub.get_subscription_count() < 3 + r for pub in world.state_pubs):
         return False
+    if r and world.clock_pub.get_subscription_count() < 3 * world.n + r:
+        return False
+    for ns in world.namespaces:
+        # graph counts: the world's own subscriptions are among them
+        if r and (world.count_subscribers(common.topic(ns, common.CONTROLS)) < 3 + r
+                  or world.count_subscribers(common.topic(ns, common.POWERTRAIN_STATE)) < 2 + r
+                  or world.count_subscribers(common.topic(ns, common.WHEEL_TORQUES)) < 1 + r):
+            return False
     return all(sub.get_publisher_count() >= 1 for sub in world.subscriptions
-               if sub.topic_name.endswith(("/" + common.CONTROLS, "/" + common.WHEEL_TORQUES)))
+               if sub.topic_name.endswith(ANSWERS))
 
 
 def main(args=None):
     """The world in its own process: wait for the graph, tick until
-    ``duration_s`` (or Ctrl-C), save the trace if asked."""
+    ``duration_s`` or a signal, then save the trace (``trace_file``) and,
+    with ``--stats-file PATH`` before ``--ros-args``, the run's figures
+    (ticks, wall time of the ticks, resent ticks, peak RSS) as JSON."""
+    import json
+    import resource
+    import sys
 
-    def body(executor, node):
+    argv = list(sys.argv if args is None else args)
+    stats_file = ""
+    if "--stats-file" in argv[:argv.index("--ros-args") if "--ros-args" in argv else None]:
+        i = argv.index("--stats-file")
+        stats_file = argv[i + 1]
+        del argv[i:i + 2]
+
+    def body(executor, node, stop):
         t0 = time.monotonic()
         while not endpoints_matched(node):
             executor.spin_once(timeout_sec=0.05)
+            if stop:
+                return
             if time.monotonic() - t0 > 30.0:
                 node.get_logger().error("the graph's endpoints did not match within 30 s")
                 raise SystemExit(1)
+        wall0 = time.monotonic()
         node.start()
-        while not node.done:
-            executor.spin_once(timeout_sec=0.1)
-        if node.trace_file:
-            np.save(node.trace_file, np.array(node.trace))
+        try:
+            while not node.done and not stop:
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            wall = time.monotonic() - wall0
+            if node.trace_file:
+                np.save(node.trace_file, np.array(node.trace))
+            if stats_file:
+                with open(stats_file, "w") as f:
+                    json.dump({"ticks": node.tick, "wall_s": wall,
+                               "resent_ticks": node.resent_ticks,
+                               "failsafe_ticks": node.failsafe_ticks,
+                               "peak_rss_mb": resource.getrusage(
+                                   resource.RUSAGE_SELF).ru_maxrss / 1024.0}, f)
 
-    common.run_in_process(WorldNode, body, args)
+    common.run_in_process(WorldNode, body, argv)

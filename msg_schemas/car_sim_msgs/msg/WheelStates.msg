@@ -19,3 +19,6 @@ bool[] contact
 string[] surface                     # surface name under the wheel
 float64 driveshaft_omega_rad_s       # [rad/s] share-weighted mean driven-wheel speed
 float64 speed_m_s                    # [m/s] forward speed of the chassis (base_link x)
+float64 throttle_scale               # [0, 1] traction control's throttle cut from the drivetrain's
+                                     # answer to the previous tick, relayed to the powertrain
+                                     # (1 = no cut)
