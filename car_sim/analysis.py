@@ -58,9 +58,16 @@ def load_run(bag_dir: str | Path, namespace: str = "") -> dict:
                 p, tw = m.pose.pose.position, m.twist.twist
                 rows[name].append((_t(m.header), p.x, p.y, tw.linear.x, tw.angular.z))
     ws = rows["wheel_states"]
+    n_wheels = len(out["wheel_states"].get("wheels", []))
+
+    def per_wheel(values):
+        # tick 0 carries no forces yet (nothing has been stepped): NaN there
+        return np.array([list(x) if len(x) == n_wheels else [np.nan] * n_wheels
+                         for x in values], dtype=float).reshape(-1, n_wheels)
+
     out["wheel_states"].update(
         t=np.array([r[0] for r in ws]), speed=np.array([r[1] for r in ws]),
-        **{k: np.array([r[i] for r in ws]) for i, k in
+        **{k: per_wheel([r[i] for r in ws]) for i, k in
            enumerate(("fx", "fy", "fz", "slip_ratio", "slip_angle", "omega"), start=2)})
     for name, keys in (("powertrain_state", ("t", "rpm", "gear", "shifting")),
                        ("controls", ("t", "throttle", "brake", "steer", "handbrake")),
@@ -124,43 +131,60 @@ def run_figures(run: dict) -> dict:
                       "mean_speed_kmh": float(np.mean(v[wwin]) * 3.6),
                       "peak_lateral_g": float(np.abs(lat).max() / G),
                       "peak_yaw_rate_rad_s": float(np.abs(od["yaw_rate"][win]).max()),
-                      "peak_slip_angle_deg": float(np.degrees(np.abs(ws["slip_angle"][wwin]).max()))}
+                      "peak_slip_angle_deg": float(np.degrees(np.nanmax(np.abs(ws["slip_angle"][wwin]))))}
     last = t >= t[-1] - 1.0 if t.size else np.zeros(0, bool)
     f["final_speed_max_m_s"] = float(np.abs(v[last]).max()) if last.any() else None
     wheels = ws.get("wheels", [])
     f["wheels"] = {
-        name: {"max_fz_n": float(ws["fz"][:, i].max()), "max_abs_fx_n": float(np.abs(ws["fx"][:, i]).max()),
-               "max_abs_fy_n": float(np.abs(ws["fy"][:, i]).max()),
-               "max_abs_slip_ratio": float(np.abs(ws["slip_ratio"][:, i]).max())}
+        name: {"max_fz_n": float(np.nanmax(ws["fz"][:, i])),
+               "max_abs_fx_n": float(np.nanmax(np.abs(ws["fx"][:, i]))),
+               "max_abs_fy_n": float(np.nanmax(np.abs(ws["fy"][:, i]))),
+               "max_abs_slip_ratio": float(np.nanmax(np.abs(ws["slip_ratio"][:, i])))}
         for i, name in enumerate(wheels)}
     f["message_counts"] = run.get("counts", {})
     return f
 
 
-def format_figures(f: dict) -> str:
+def format_figures(f: dict, references: dict | None = None) -> str:
+    """The figures as a Markdown table; ``references`` maps a figure key to
+    ``(value, source)`` for a reference column with the deviation."""
+    references = references or {}
+
     def num(x, fmt):
         return "-" if x is None else format(x, fmt)
 
-    lines = ["| figure | value |", "|---|---|"]
-    lines.append(f"| 0-100 km/h | {num(f.get('zero_to_100_kmh_s'), '.2f')} s |")
-    lines.append(f"| 0-400 m | {num(f.get('zero_to_400_m_s'), '.2f')} s |")
-    lines.append(f"| top speed reached | {num(f.get('top_speed_kmh'), '.1f')} km/h |")
-    lines.append(f"| highest engine speed | {num(f.get('max_rpm'), '.0f')} rpm |")
-    changes = ", ".join(f"{g} at {t:.2f} s" for t, g in f.get("gear_changes", []))
-    lines.append(f"| gear changes | {changes or '-'} |")
+    def ref(key, unit):
+        if key not in references:
+            return "|"
+        value, source = references[key]
+        x = f.get(key)
+        dev = f" ({100 * (x - value) / value:+.1f} %)" if x is not None else ""
+        return f"{value:g} {unit}{dev}, {source} |"
+
+    lines = ["| figure | value | reference |", "|---|---|---|"]
+    lines.append(f"| 0-100 km/h | {num(f.get('zero_to_100_kmh_s'), '.2f')} s | "
+                 + ref("zero_to_100_kmh_s", "s"))
+    lines.append(f"| 0-400 m | {num(f.get('zero_to_400_m_s'), '.2f')} s | "
+                 + ref("zero_to_400_m_s", "s"))
+    lines.append(f"| top speed reached | {num(f.get('top_speed_kmh'), '.1f')} km/h | |")
+    lines.append(f"| highest engine speed | {num(f.get('max_rpm'), '.0f')} rpm | |")
+    # engaged gears only (a shift passes through neutral for its shift time)
+    engaged = [(t, g) for t, g in f.get("gear_changes", []) if g != 0]
+    changes = ", ".join(f"{g} at {t:.2f} s" for t, g in engaged)
+    lines.append(f"| gear engaged | {changes or '-'} | |")
     s = f.get("stop")
     if s:
         lines.append(f"| stop from {s['from_kmh']:.1f} km/h | {s['distance_m']:.1f} m in "
-                     f"{s['time_s']:.2f} s, mean {num(s['mean_decel_g'], '.2f')} g |")
+                     f"{s['time_s']:.2f} s, mean {num(s['mean_decel_g'], '.2f')} g | |")
     w = f.get("weave")
     if w:
         lines.append(f"| weave at {w['mean_speed_kmh']:.1f} km/h | peak lateral "
                      f"{w['peak_lateral_g']:.2f} g, yaw rate {w['peak_yaw_rate_rad_s']:.2f} rad/s, "
-                     f"slip angle {w['peak_slip_angle_deg']:.1f} deg |")
+                     f"slip angle {w['peak_slip_angle_deg']:.1f} deg | |")
     lines.append(f"| final hold, fastest in the last 1 s | "
-                 f"{num(f.get('final_speed_max_m_s'), '.4f')} m/s |")
+                 f"{num(f.get('final_speed_max_m_s'), '.4f')} m/s | |")
     for name, wf in f.get("wheels", {}).items():
         lines.append(f"| {name}: peak Fz / abs Fx / abs Fy, slip | {wf['max_fz_n']:.0f} / "
                      f"{wf['max_abs_fx_n']:.0f} / {wf['max_abs_fy_n']:.0f} N, "
-                     f"{wf['max_abs_slip_ratio']:.3f} |")
+                     f"{wf['max_abs_slip_ratio']:.3f} | |")
     return "\n".join(lines)

@@ -26,6 +26,7 @@ class GraphConfig:
     record_overwrite: bool = False
     gui: bool = False
     joy_device: str = ""             # a Linux joystick to publish as sensor_msgs/Joy
+    world_params: dict = field(default_factory=dict)   # more world node parameters
 
     @property
     def namespaces(self):
@@ -69,7 +70,8 @@ def build_graph(cfg: GraphConfig, context):
         vehicles=list(cfg.vehicles), namespaces=cfg.namespaces,
         spawns=[s or "" for s in (cfg.spawns or [""] * len(cfg.vehicles))],
         world=cfg.world, rate_hz=float(cfg.rate_hz), duration_s=float(cfg.duration_s),
-        record=bool(cfg.record_trace), answer_timeout_s=float(cfg.answer_timeout_s)))
+        record=bool(cfg.record_trace), answer_timeout_s=float(cfg.answer_timeout_s),
+        gui=bool(cfg.gui), **cfg.world_params))
     nodes = [world]
     for preset, ns in zip(cfg.vehicles, cfg.namespaces):
         common = dict(vehicle=preset, rate_hz=float(cfg.rate_hz), use_sim_time=True)
@@ -168,55 +170,8 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
         stop.restore()
 
 
-def world_process_main(args=None):
-    """The world in its own process (``processes`` mode): wait for the graph,
-    tick until ``duration_s`` or a signal, then save the trace
-    (``trace_file``) and the run's figures (``stats_file``: ticks, wall time
-    of the ticks, peak RSS) if asked."""
-    import json
-    import resource
-
-    import numpy as np
-    import rclpy
-
-    from .nodes import common
-    from .nodes.world import WorldNode, endpoints_matched
-
-    stats_file = ""
-    argv = list(args if args is not None else __import__("sys").argv)
-    if "--stats-file" in argv:
-        i = argv.index("--stats-file")
-        stats_file = argv[i + 1]
-        del argv[i:i + 2]
-
-    def body(executor, node, stop):
-        t0 = time.monotonic()
-        while not endpoints_matched(node):
-            executor.spin_once(timeout_sec=0.05)
-            if stop:
-                return
-            if time.monotonic() - t0 > 30.0:
-                node.get_logger().error("the graph's endpoints did not match within 30 s")
-                raise SystemExit(1)
-        wall0 = time.monotonic()
-        node.start()
-        try:
-            while not node.done and rclpy.ok() and not stop:
-                executor.spin_once(timeout_sec=0.1)
-        finally:
-            wall = time.monotonic() - wall0
-            if node.trace_file:
-                np.save(node.trace_file, np.array(node.trace))
-            if stats_file:
-                with open(stats_file, "w") as f:
-                    json.dump({"ticks": node.tick, "wall_s": wall, "peak_rss_mb":
-                               resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}, f)
-
-    common.run_in_process(WorldNode, body, argv)
-
-
 NODE_MODULES = {
-    "world": ("car_sim.launch", "world_process_main"),
+    "world": ("car_sim.nodes.world", "main"),
     "input_mapper": ("car_sim.nodes.vehicle_nodes", "main_input_mapper"),
     "powertrain": ("car_sim.nodes.vehicle_nodes", "main_powertrain"),
     "drivetrain": ("car_sim.nodes.vehicle_nodes", "main_drivetrain"),
@@ -253,11 +208,17 @@ def process_commands(cfg: GraphConfig, trace_file: str = "", stats_file: str = "
             argv += _ros_param(k, v)
         return argv
 
-    out = [("world", cmd("world", "", dict(
+    out = []
+    if cfg.record_dir:
+        # first, and waited for by the world (``recorders``), so it misses nothing
+        out.append(("recorder", [sys.executable, "-m", "car_sim.cli", "record", cfg.record_dir]
+                    + (["--overwrite"] if cfg.record_overwrite else [])))
+    out += [("world", cmd("world", "", dict(
         vehicles=list(cfg.vehicles), namespaces=cfg.namespaces,
         spawns=[s or "" for s in (cfg.spawns or [""] * len(cfg.vehicles))], world=cfg.world,
         rate_hz=float(cfg.rate_hz), duration_s=float(cfg.duration_s),
-        answer_timeout_s=float(cfg.answer_timeout_s), trace_file=trace_file)))]
+        answer_timeout_s=float(cfg.answer_timeout_s), trace_file=trace_file, gui=bool(cfg.gui),
+        recorders=1 if cfg.record_dir else 0, **cfg.world_params)))]
     for preset, ns in zip(cfg.vehicles, cfg.namespaces):
         common = dict(vehicle=preset, rate_hz=float(cfg.rate_hz), use_sim_time=True)
         out.append((f"{ns or ''}/input_mapper", cmd("input_mapper", ns,
@@ -334,7 +295,7 @@ def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 0.0
                 procs.append((name, subprocess.Popen(
                     argv, preexec_fn=_die_with_parent, start_new_session=True,
                     stdout=out, stderr=subprocess.STDOUT if out else None)))
-            world = procs[0][1]
+            world = dict(procs)["world"]
             rc = world.wait(timeout=timeout_s or None)
         except Stopped as exc:
             interrupted = str(exc)
@@ -345,16 +306,20 @@ def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 0.0
         for name, p in procs:
             if p.poll() is None:
                 rss[name] = _peak_rss_mb(p.pid)
-        for _, p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + 5.0
-        for _, p in procs:
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        # the nodes first, then the recorder (which takes what they last sent
+        # and finalises its bag)
+        nodes = [p for name, p in procs if name != "recorder"]
+        for group, grace_s in ((nodes, 5.0), ([p for n, p in procs if n == "recorder"], 30.0)):
+            for p in group:
+                if p.poll() is None:
+                    p.send_signal(signal.SIGTERM)
+            deadline = time.monotonic() + grace_s
+            for p in group:
+                try:
+                    p.wait(timeout=max(0.1, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
         if stats_file and os.path.exists(stats_file):
             import json
             with open(stats_file) as f:
