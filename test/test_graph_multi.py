@@ -1,0 +1,61 @@
+"""Three different cars in one world (SPEC §3 "many vehicles"): every car's
+nodes in its namespace (/car1, /car2, /car3), its topics there, its frames
+prefixed (car2/base_link), and the whole graph still equal, tick for tick,
+to the offline pipeline stepping the three cars together."""
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+
+from car_sim.launch import GraphConfig, run_composed
+from test_graph_lockstep import offline_trace
+
+PRESETS = ["skyline_2000gtr", "mx5_nd", "truck_3axle"]
+
+
+class Probe:
+    def __init__(self, context):
+        self.node = rclpy.create_node("multi_probe", context=context)
+        self.odom = {ns: [] for ns in ("car1", "car2", "car3")}
+        for ns, box in self.odom.items():
+            self.node.create_subscription(Odometry, f"/{ns}/odom", box.append, 100)
+        self.topics = set()
+        self.nodes = set()
+
+    def snapshot(self, _world):
+        if not self.nodes:
+            self.nodes = {f"{ns.rstrip('/')}/{n}"
+                          for n, ns in self.node.get_node_names_and_namespaces()}
+            self.topics = {t for t, _ in self.node.get_topic_names_and_types()}
+
+
+def test_three_cars_are_namespaced_and_in_lockstep():
+    holder = {}
+
+    def extra(context):
+        holder["probe"] = Probe(context)
+        return [holder["probe"].node]
+
+    cfg = GraphConfig(vehicles=PRESETS, duration_s=2.0, drive="launch_brake_slalom",
+                      record_trace=True)
+    result = run_composed(cfg, extra_nodes=extra, on_tick=lambda w: holder["probe"].snapshot(w))
+    probe = holder["probe"]
+    for i, ns in enumerate(("car1", "car2", "car3")):
+        for node in ("input_mapper", "powertrain", "drivetrain"):
+            assert f"/{ns}/{node}" in probe.nodes, probe.nodes
+        for topic in ("wheel_states", "controls", "powertrain_state", "wheel_torques", "odom",
+                      "imu", "joint_states", "vehicle_info"):
+            assert f"/{ns}/{topic}" in probe.topics, (ns, topic)
+        odom = probe.odom[ns]
+        assert len(odom) > 10
+        assert {(m.header.frame_id, m.child_frame_id) for m in odom} == \
+            {(f"{ns}/odom", f"{ns}/base_link")}
+    assert "/wheel_states" not in probe.topics   # no un-namespaced car
+    graph = np.array(result["trace"])
+    ref = offline_trace(PRESETS, result["ticks"])
+    assert graph.shape == ref.shape == (1000, 4 * 14 + 2 * 3)   # 4+4+6 wheels, 3 cars
+    assert np.array_equal(graph, ref)
+    # the cars drove apart from their lined-up start: each moved forward
+    x0 = [probe.odom[ns][0].pose.pose.position.x for ns in probe.odom]
+    x1 = [probe.odom[ns][-1].pose.pose.position.x for ns in probe.odom]
+    assert all(b - a > 1.0 for a, b in zip(x0, x1)), (x0, x1)
