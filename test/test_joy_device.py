@@ -106,3 +106,36 @@ def test_a_missing_device_is_a_clear_error():
                 Parameter("device", value="/nonexistent/js9")])
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_run_with_a_joystick_drives_the_car(tmp_path):
+    """``car-sim run --teleop joy`` in a composed graph: the joystick driver
+    reads the device (a FIFO fed with js_event records here), the input
+    mapper maps the Xbox pad (A = one gear up, right trigger = throttle) and
+    the car pulls away."""
+    from car_sim.launch import GraphConfig, run_composed
+
+    fifo = tmp_path / "js0"
+    os.mkfifo(fifo)
+    writer_fd = os.open(fifo, os.O_RDWR | os.O_NONBLOCK)
+    # the kernel first reports the state on open: triggers released
+    os.write(writer_fd, ev(JS_EVENT_AXIS | JS_EVENT_INIT, 2, -32767)
+             + ev(JS_EVENT_AXIS | JS_EVENT_INIT, 5, -32767)
+             + ev(JS_EVENT_BUTTON | JS_EVENT_INIT, 0, 0))
+    script = [(0.2, ev(JS_EVENT_BUTTON, 0, 1)), (0.3, ev(JS_EVENT_BUTTON, 0, 0)),
+              (0.6, ev(JS_EVENT_AXIS, 5, 16000))]      # trigger about 3/4 pressed
+    speeds = []
+
+    def on_tick(world):
+        t = world.tick * world.sim.dt
+        while script and t >= script[0][0]:
+            os.write(writer_fd, script.pop(0)[1])
+        speeds.append(float(world.sim.forward_speed()[0]))
+
+    try:
+        cfg = GraphConfig(vehicles=["skyline_2000gtr"], duration_s=4.0, joy_device=str(fifo))
+        run_composed(cfg, on_tick=on_tick)
+    finally:
+        os.close(writer_fd)
+    assert not script, "the programme of pad events did not run"
+    assert max(speeds) > 3.0, max(speeds)

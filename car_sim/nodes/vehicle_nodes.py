@@ -193,6 +193,7 @@ class _VehicleNode(Node):
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name, **kwargs)
+        self._out = {}
         preset = declare(self, "vehicle", "skyline_2000gtr",
                          "vehicle preset name (config/vehicles) or YAML path")
         rate = declare(self, "rate_hz", 500.0, "lockstep tick rate, as the world's",
@@ -203,9 +204,16 @@ class _VehicleNode(Node):
         self.dt = 1.0 / rate
         self.dt_ns = int(round(1e9 / rate))
 
-    def header(self, msg, tick):
+    def header(self, msg_type, tick):
+        """This node's one message of ``msg_type``, stamped for ``tick``: the
+        same object every tick (rclpy serialises it on publish), so nothing
+        is constructed on the per-tick path."""
+        msg = self._out.get(msg_type)
+        if msg is None:
+            msg = self._out[msg_type] = msg_type()
+            ns = self.get_namespace().strip("/")
+            msg.header.frame_id = f"{ns}/base_link" if ns else "base_link"
         msg.header.stamp = common.tick_time(tick, self.dt_ns)
-        msg.header.frame_id = "base_link"
         msg.tick = tick
         return msg
 
@@ -394,7 +402,7 @@ class InputMapperNode(_VehicleNode):
             i.gear_request[:] = cmd.gear_request
             i.shift[:] = cmd.shift
         c = self.vs.step_controls(self.state, self.inputs, _A([ws.speed_m_s]), self.dt)
-        m = self.header(Controls(), ws.tick)
+        m = self.header(Controls, ws.tick)
         m.gear_request = int(c.gear_request[0])
         m.shift = int(c.shift[0])
         # gear requests and shifts are edges: consumed by this tick
@@ -451,7 +459,7 @@ class PowertrainNode(_VehicleNode):
         out = self.vs.step_powertrain(self.state, controls_from_msg(c), _A([ws.speed_m_s]),
                                       self.dt)
         s = self.state.powertrain
-        m = self.header(PowertrainState(), tick)
+        m = self.header(PowertrainState, tick)
         m.rpm = float(s.rpm[0])
         m.engine_torque_nm = float(out.engine_torque_nm[0])
         m.clutch_torque_nm = float(out.clutch_torque_nm[0])
@@ -507,7 +515,7 @@ class DrivetrainNode(_VehicleNode):
         n = self.vs.n_wheels
         drive, brake, refl = self.vs.wheel_torques(self.state, controls_from_msg(c), out,
                                                    np.full(n, abs(ws.speed_m_s)), self.dt)
-        m = self.header(WheelTorques(), tick)
+        m = self.header(WheelTorques, tick)
         m.drive_torque_nm = drive.tolist()
         m.brake_torque_nm = brake.tolist()
         m.reflected_inertia_kg_m2 = refl.tolist()
