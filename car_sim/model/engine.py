@@ -42,6 +42,10 @@ class EngineParams:
                              doc="idle throttle per relative rpm error")
     stall_enabled: bool = param(default=False)
     stall_rpm: float = param("rpm", ge=0.0, default=400.0)
+    cylinders: int = param("1", ge=1, le=16, default=4,
+                           doc="cylinder count of a four-stroke engine: firing frequency "
+                           "rpm/60 x cylinders/2 of the synthesised sound (car-sim sound); "
+                           "the dynamics do not use it")
 
     def __post_init__(self):
         curve = self.torque_curve

@@ -71,6 +71,7 @@ engine:
     - [6500.0, 170.0]
     - [6900.0, 150.0]
     - [7500.0, 120.0]
+  cylinders: 4               # [BR] SkyActiv-G 2.0: inline-4
   idle_rpm: 750.0            # est.
   rev_limit_rpm: 6900.0      # [BR] redline
   inertia_kg_m2: 0.13        # est.

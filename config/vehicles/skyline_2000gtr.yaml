@@ -74,6 +74,7 @@ engine:
     - [7000.0, 161.0]        # [NH] 118 kW
     - [7600.0, 140.0]
     - [8000.0, 125.0]
+  cylinders: 6               # [NH] S20: straight-six
   idle_rpm: 900.0            # est.
   rev_limit_rpm: 7600.0      # est. (S20 red zone from ~7600 rpm)
   inertia_kg_m2: 0.15        # est. crank + flywheel

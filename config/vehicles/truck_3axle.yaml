@@ -88,6 +88,7 @@ engine:
     - [1900.0, 1660.0]
     - [2200.0, 1300.0]
     - [2400.0, 1000.0]
+  cylinders: 6               # est. 12.8 l diesel: inline-6, class-typical
   idle_rpm: 600.0
   rev_limit_rpm: 2200.0
   rev_limit_hysteresis_rpm: 80.0
