@@ -51,6 +51,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ackermann_msgs.msg import AckermannDriveStamped
 from car_sim_msgs.msg import Controls, DriverInputs, PowertrainState, WheelStates, WheelTorques
@@ -203,6 +204,24 @@ class _VehicleNode(Node):
         self.state = self.vs.initial_state()
         self.dt = 1.0 / rate
         self.dt_ns = int(round(1e9 / rate))
+        self._time_source_ticks = self._clock_from_ticks()
+
+    def _clock_from_ticks(self):
+        """With ``use_sim_time`` the node's clock is set from the lockstep
+        messages instead of ``/clock``: the world publishes both for the same
+        instant, one right after the other, so the clock reads the same; a
+        node then takes one message less per tick (with many cars, /clock
+        to every vehicle node was a quarter of all deliveries).  Returns the
+        time source to feed, or None (wall time; or an rclpy without the
+        expected time source, which then keeps its own /clock
+        subscription)."""
+        ts = getattr(self, "_time_source", None)
+        sub = getattr(ts, "_clock_sub", None)
+        if sub is None or not self.get_parameter("use_sim_time").value:
+            return None
+        self.destroy_subscription(sub)
+        ts._clock_sub = None
+        return ts
 
     def header(self, msg_type, tick):
         """This node's one message of ``msg_type``, stamped for ``tick``: the
@@ -213,8 +232,10 @@ class _VehicleNode(Node):
             msg = self._out[msg_type] = msg_type()
             ns = self.get_namespace().strip("/")
             msg.header.frame_id = f"{ns}/base_link" if ns else "base_link"
-        msg.header.stamp = common.tick_time(tick, self.dt_ns)
+        stamp = msg.header.stamp = common.tick_time(tick, self.dt_ns)
         msg.tick = tick
+        if self._time_source_ticks is not None:
+            self._time_source_ticks.clock_callback(ClockMsg(clock=stamp))
         return msg
 
 

@@ -1,0 +1,58 @@
+"""Every node uses sim time (SPEC §3).  The vehicle nodes run with
+``use_sim_time`` and their clocks read the time of the tick they answer --
+set from the lockstep messages, which carry the same instant as /clock."""
+
+import rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+
+from car_sim.launch import GraphConfig, build_graph
+from car_sim.nodes.world import endpoints_matched
+
+
+def test_vehicle_node_clocks_follow_the_ticks():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        world, nodes = build_graph(GraphConfig(vehicles=["mx5_nd"], duration_s=0.0,
+                                               drive="launch_brake_slalom"), ctx)
+        ex = EventsExecutor(context=ctx)
+        for n in nodes:
+            ex.add_node(n)
+        while not endpoints_matched(world):
+            ex.spin_once(timeout_sec=0.05)
+        vehicle_nodes = nodes[1:]
+        for n in vehicle_nodes:
+            assert n.get_parameter("use_sim_time").value is True
+            assert n.get_clock().ros_time_is_active
+        world.start()
+        seen = 0
+        while world.tick < 300:
+            before = world.tick
+            ex.spin_once(timeout_sec=1.0)
+            if world.tick != before:
+                # every node has answered tick `before`: its clock reads that tick
+                for n in vehicle_nodes:
+                    assert n.get_clock().now().nanoseconds == before * world.dt_ns, n.get_name()
+                seen += 1
+        assert seen == 300
+        ex.shutdown()
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_wall_time_nodes_keep_wall_time():
+    from car_sim.nodes.vehicle_nodes import PowertrainNode
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        n = PowertrainNode(context=ctx, parameter_overrides=[Parameter("use_sim_time",
+                                                                       value=False)])
+        assert not n.get_clock().ros_time_is_active
+        assert n.get_clock().now().nanoseconds > 1_000_000_000 * 3600 * 24 * 365
+        n.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
