@@ -30,23 +30,31 @@ import numpy as np
 
 
 class _QuietStdout:
-    """pybullet prints banners on the C-level stdout (build time at import,
-    ``argv[0]=`` at connect); keep stdout clean for ``--json`` output."""
+    """pybullet prints banners at the C level (``argv[0]=`` at connect on
+    stdout, the build time at import on stderr); keep stdout clean for
+    ``--json`` output and stderr for real messages.  ``fds`` are the
+    descriptors silenced."""
+
+    def __init__(self, fds=(1,)):
+        self.fds = fds
 
     def __enter__(self):
         sys.stdout.flush()
-        self._saved = os.dup(1)
+        sys.stderr.flush()
         self._null = open(os.devnull, "w")
-        os.dup2(self._null.fileno(), 1)
+        self._saved = {fd: os.dup(fd) for fd in self.fds}
+        for fd in self.fds:
+            os.dup2(self._null.fileno(), fd)
 
     def __exit__(self, *exc):
-        os.dup2(self._saved, 1)
-        os.close(self._saved)
+        for fd, saved in self._saved.items():
+            os.dup2(saved, fd)
+            os.close(saved)
         self._null.close()
         return False
 
 
-with _QuietStdout():
+with _QuietStdout(fds=(1, 2)):   # an import error still raises, with its message
     import pybullet
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
