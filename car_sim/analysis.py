@@ -5,7 +5,9 @@ the bag holds.
 :func:`load_run` reads one car's telemetry (``wheel_states``,
 ``powertrain_state``, ``controls``, ``odom``) into numpy arrays on the sim
 time of each message's header; :func:`run_figures` derives the figures of a
-launch / stop / weave programme from them.
+launch / stop / weave programme from them.  :func:`telemetry_namespaces`
+lists the cars of a bag.  The report (:mod:`car_sim.report`) and the sound
+(:mod:`car_sim.sound`) read their traces through :func:`load_run` too.
 """
 
 from __future__ import annotations
@@ -14,13 +16,58 @@ from pathlib import Path
 
 import numpy as np
 
+from .model.schema import ConfigError
+
 G = 9.80665  # m/s^2, standard gravity (the figures' g)
 
 TOPICS = ("wheel_states", "powertrain_state", "controls", "odom")
 
 
-class MissingTelemetry(Exception):
-    """The bag lacks a topic the figures need."""
+class MissingTelemetry(ConfigError):
+    """The bag lacks a topic the figures need (or is no readable bag).  A
+    :class:`~car_sim.model.schema.ConfigError`, so the CLI ends with its one
+    line and exit code 2; ``str()`` is the message as given."""
+
+    def __init__(self, message: str):
+        self.message = " ".join(message.split())
+        super().__init__(self.message, "", None, "")
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def _open(bag_dir):
+    """An opened ``AnyReader`` on ``bag_dir``; a path that is no readable bag
+    raises :class:`MissingTelemetry` saying so (one line)."""
+    from rosbags.highlevel import AnyReader
+
+    path = Path(bag_dir)
+    if not path.is_dir() or not (path / "metadata.yaml").is_file():
+        raise MissingTelemetry(f"{bag_dir}: not a rosbag2 directory (no metadata.yaml)")
+    reader = AnyReader([path])
+    try:
+        reader.open()
+    except Exception as exc:  # noqa: BLE001 - any reader failure is "not readable"
+        text = " ".join(str(exc).split())
+        raise MissingTelemetry(f"{bag_dir}: not a readable bag ({text})") from None
+    return reader
+
+
+def telemetry_namespaces(bag_dir: str | Path) -> list[str]:
+    """Namespaces of the cars in a bag: ``[""]`` for a single car recorded
+    without one, else e.g. ``["car1", "car2"]`` (each car has its own
+    ``wheel_states``)."""
+    reader = _open(bag_dir)
+    try:
+        topics = sorted({c.topic for c in reader.connections})
+    finally:
+        reader.close()
+    out = []
+    for t in topics:
+        parts = t.strip("/").split("/")
+        if parts[-1] == "wheel_states" and len(parts) <= 2:
+            out.append(parts[0] if len(parts) == 2 else "")
+    return out
 
 
 def _t(header) -> float:
@@ -29,52 +76,106 @@ def _t(header) -> float:
 
 def load_run(bag_dir: str | Path, namespace: str = "") -> dict:
     """One car's telemetry as arrays (sim time [s] per message).  Raises
-    :class:`MissingTelemetry` naming what is not in the bag."""
-    from rosbags.highlevel import AnyReader
+    :class:`MissingTelemetry` naming what is not in the bag (a topic absent,
+    or present without messages).
 
+    ``wheel_states`` also carries ``surface`` (the surface name under each
+    wheel, ``""`` where the tick carried none) and ``contact``; ``vehicle_info``
+    is ``{"name": ...}`` of the latched description, or ``None`` if the bag
+    has none (it is not needed for the figures)."""
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
     wanted = {f"{prefix}/{name}": name for name in TOPICS}
+    info_topic = f"{prefix}/vehicle_info"
     out: dict = {name: {} for name in TOPICS}
+    out["vehicle_info"] = None
+    out["bag"] = str(bag_dir)
     rows: dict = {name: [] for name in TOPICS}
-    with AnyReader([Path(bag_dir)]) as reader:
+    reader = _open(bag_dir)
+    try:
         conns = [c for c in reader.connections if c.topic in wanted]
-        missing = sorted(set(wanted) - {c.topic for c in conns})
+        present = {c.topic for c in conns if c.msgcount > 0}
+        missing = sorted(set(wanted) - present)
         if missing:
-            raise MissingTelemetry(f"{bag_dir}: no {', '.join(missing)} in the bag "
-                                   "(these figures need the car's telemetry topics)")
+            empty = sorted({c.topic for c in conns} - present)
+            what = ", ".join(missing) + (f" ({', '.join(empty)} without messages)"
+                                         if empty else "")
+            raise MissingTelemetry(f"{bag_dir}: no {what} in the bag (these figures need "
+                                   f"the car's telemetry topics {', '.join(sorted(wanted))})")
         out["counts"] = {c.topic: c.msgcount for c in reader.connections}
+        conns += [c for c in reader.connections if c.topic == info_topic]
         for conn, _ts, raw in reader.messages(connections=conns):
             m = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == info_topic:
+                out["vehicle_info"] = {"name": m.name}
+                continue
             name = wanted[conn.topic]
             if name == "wheel_states":
                 rows[name].append((_t(m.header), m.speed_m_s, m.fx_n, m.fy_n, m.fz_n,
-                                   m.slip_ratio, m.slip_angle_rad, m.omega_rad_s))
+                                   m.slip_ratio, m.slip_angle_rad, m.omega_rad_s,
+                                   list(m.surface), list(m.contact)))
                 out[name]["wheels"] = list(m.name)
             elif name == "powertrain_state":
-                rows[name].append((_t(m.header), m.rpm, m.gear, m.shifting))
+                rows[name].append((_t(m.header), m.rpm, m.gear, m.shifting, m.throttle,
+                                   m.fuel_cut, m.engine_torque_nm))
             elif name == "controls":
-                rows[name].append((_t(m.header), m.throttle, m.brake, m.steer, m.handbrake))
+                rows[name].append((_t(m.header), m.throttle, m.brake, m.steer, m.handbrake,
+                                   m.clutch, m.steer_angle_rad))
             else:
                 p, tw = m.pose.pose.position, m.twist.twist
                 rows[name].append((_t(m.header), p.x, p.y, tw.linear.x, tw.angular.z))
+    finally:
+        reader.close()
     ws = rows["wheel_states"]
     n_wheels = len(out["wheel_states"].get("wheels", []))
 
-    def per_wheel(values):
+    def per_wheel(values, fill=np.nan, dtype=float):
         # tick 0 carries no forces yet (nothing has been stepped): NaN there
-        return np.array([list(x) if len(x) == n_wheels else [np.nan] * n_wheels
-                         for x in values], dtype=float).reshape(-1, n_wheels)
+        return np.array([list(x) if len(x) == n_wheels else [fill] * n_wheels
+                         for x in values], dtype=dtype).reshape(-1, n_wheels)
 
     out["wheel_states"].update(
         t=np.array([r[0] for r in ws]), speed=np.array([r[1] for r in ws]),
+        surface=per_wheel([r[8] for r in ws], "", object),
+        contact=per_wheel([r[9] for r in ws], False, bool),
         **{k: per_wheel([r[i] for r in ws]) for i, k in
            enumerate(("fx", "fy", "fz", "slip_ratio", "slip_angle", "omega"), start=2)})
-    for name, keys in (("powertrain_state", ("t", "rpm", "gear", "shifting")),
-                       ("controls", ("t", "throttle", "brake", "steer", "handbrake")),
+    for name, keys in (("powertrain_state", ("t", "rpm", "gear", "shifting", "throttle",
+                                             "fuel_cut", "engine_torque_nm")),
+                       ("controls", ("t", "throttle", "brake", "steer", "handbrake",
+                                     "clutch", "steer_angle_rad")),
                        ("odom", ("t", "x", "y", "vx", "yaw_rate"))):
         arr = np.array(rows[name], dtype=float).reshape(-1, len(keys))
         out[name].update({k: arr[:, i] for i, k in enumerate(keys)})
     return out
+
+
+def resolve_vehicle(run: dict, preset: str | None = None):
+    """``(preset, VehicleParams, how)`` of the car in ``run``: the preset
+    given (``how`` = ``"--vehicle"``), else the preset whose ``name`` the
+    bag's ``vehicle_info`` carries (``"vehicle_info"``).  Refused with one
+    :class:`~car_sim.model.schema.ConfigError` line if neither names a
+    preset, or if the preset's wheel count is not the bag's."""
+    from .config import load_vehicle, vehicle_names
+
+    bag = run.get("bag", "")
+    if preset:
+        vehicle, how = load_vehicle(preset), "--vehicle"
+    else:
+        info = run.get("vehicle_info")
+        if not info:
+            raise ConfigError(bag, "vehicle_info", None,
+                              "a bag with vehicle_info, or --vehicle PRESET")
+        found = [n for n in vehicle_names() if load_vehicle(n).name == info["name"]]
+        if not found:
+            raise ConfigError(bag, "vehicle_info.name", info["name"],
+                              f"the name of a preset in config/vehicles "
+                              f"({', '.join(vehicle_names())}), or --vehicle PRESET")
+        preset, vehicle, how = found[0], load_vehicle(found[0]), "vehicle_info"
+    wheels = run["wheel_states"].get("wheels", [])
+    if 2 * len(vehicle.axles) != len(wheels):
+        raise ConfigError(bag, "wheel_states.name", wheels,
+                          f"the {2 * len(vehicle.axles)} wheels of preset {preset}")
+    return preset, vehicle, how
 
 
 def _first(mask) -> int | None:
