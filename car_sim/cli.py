@@ -12,6 +12,11 @@ import sys
 
 from .model.schema import ConfigError
 
+
+class RunError(RuntimeError):
+    """A run that could not complete (the graph did not come up, a process
+    died): one line and exit code 1."""
+
 EXIT_USAGE = 2
 
 # Modules that add their own subcommands (``register(subparsers)``); each
@@ -279,6 +284,9 @@ def main(argv=None) -> int:
     except ConfigError as exc:
         print(f"car-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except RunError as exc:   # a run that could not complete (not a usage error)
+        print(f"car-sim: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
 

@@ -139,7 +139,8 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
             if stop or not context.ok():
                 break
             if time.monotonic() - t0 > discovery_timeout_s:
-                raise RuntimeError("the graph's endpoints did not match within "
+                from .cli import RunError
+                raise RunError("the graph's endpoints did not match within "
                                    f"{discovery_timeout_s:g} s")
         wall0 = time.monotonic()
         if not stop:

@@ -109,6 +109,8 @@ PARAMETERS = {
     "rate_hz": (500.0, "physics and lockstep rate [Hz]", (10.0, 10000.0), False),
     "answer_timeout_s": (2.0, "wall time to wait for a car's answers [s]", (0.001, 3600.0),
                          True),
+    "discovery_timeout_s": (60.0, "wall time to wait for the graph before the first tick "
+                            "(own process) [s]", (0.1, 3600.0), False),
     "recorders": (0, "recorders (or other subscribers) to wait for on every lockstep topic "
                   "before the first tick", (0, 100), False),
     "resend_s": (0.25, "wall time after which a tick's wheel_states go out again [s]",
@@ -189,6 +191,7 @@ class WorldNode(Node):
         self.timeout_s = float(p["answer_timeout_s"])
         self.resend_s = float(p["resend_s"])
         self.recorders = int(p["recorders"])
+        self.discovery_timeout_s = float(p["discovery_timeout_s"])
         self.duration_s = float(p["duration_s"])
         self.trace_file = str(p["trace_file"])
         self.record = bool(p["record"]) or bool(self.trace_file)
@@ -791,8 +794,9 @@ def main(args=None):
             executor.spin_once(timeout_sec=0.05)
             if stop:
                 return
-            if time.monotonic() - t0 > 30.0:
-                node.get_logger().error("the graph's endpoints did not match within 30 s")
+            if time.monotonic() - t0 > node.discovery_timeout_s:
+                node.get_logger().error("the graph's endpoints did not match within "
+                                        f"{node.discovery_timeout_s:g} s")
                 raise SystemExit(1)
         wall0 = time.monotonic()
         node.start()

@@ -260,11 +260,17 @@ def graph_bench(mode: str, n_cars: int, seconds: float, rate_hz: float = 500.0,
         result["processes"] = 1
     else:
         import tempfile
+        # every process imports rclpy and builds its node: on 2 cores the
+        # start-up of many cars takes a while
+        cfg.world_params = {"discovery_timeout_s": 60.0 + 10.0 * n_cars}
         with tempfile.TemporaryDirectory() as tmp:
             r = run_processes(cfg, stats_file=f"{tmp}/stats.json")
-            if r["returncode"] != 0:
-                raise RuntimeError(f"the world process exited with code {r['returncode']}")
             import json
+            import os
+            if r["returncode"] != 0 or not os.path.exists(f"{tmp}/stats.json"):
+                from ..cli import RunError
+                raise RunError(f"the world process ended with code {r['returncode']} "
+                                   "before its figures were written (see its log above)")
             with open(f"{tmp}/stats.json") as f:
                 stats = json.load(f)
         wall = stats["wall_s"]
