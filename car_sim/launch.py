@@ -157,6 +157,7 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
                 executor.spin_once(timeout_sec=0.02)
         return {"trace": world.trace, "wall_s": wall, "ticks": world.tick,
                 "telemetry": world.sim.telemetry, "interrupted": not world.done,
+                "failsafe_ticks": sum(world.failsafe_ticks), "resent_ticks": world.resent_ticks,
                 "bag": recorder.close() if recorder is not None else None}
     except Exception:
         if recorder is not None:

@@ -256,13 +256,18 @@ def graph_bench(mode: str, n_cars: int, seconds: float, rate_hz: float = 500.0,
         else:
             r = run_composed(cfg)
         wall = r["wall_s"]
+        result["failsafe_ticks"] = r["failsafe_ticks"]
+        result["resent_ticks"] = r["resent_ticks"]
         result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         result["processes"] = 1
     else:
         import tempfile
         # every process imports rclpy and builds its node: on 2 cores the
         # start-up of many cars takes a while
+        # and a first tick that waits for every node: a loaded machine is not
+        # a silent node (failsafe ticks are reported, and should be none)
         cfg.world_params = {"discovery_timeout_s": 60.0 + 10.0 * n_cars}
+        cfg.answer_timeout_s = 2.0 + 1.0 * n_cars
         with tempfile.TemporaryDirectory() as tmp:
             r = run_processes(cfg, stats_file=f"{tmp}/stats.json")
             import json
@@ -274,6 +279,8 @@ def graph_bench(mode: str, n_cars: int, seconds: float, rate_hz: float = 500.0,
             with open(f"{tmp}/stats.json") as f:
                 stats = json.load(f)
         wall = stats["wall_s"]
+        result["failsafe_ticks"] = sum(stats["failsafe_ticks"])
+        result["resent_ticks"] = stats["resent_ticks"]
         result["peak_rss_mb"] = sum(r["peak_rss_mb"].values())
         result["peak_rss_mb_per_process"] = r["peak_rss_mb"]
         result["processes"] = len(r["peak_rss_mb"])
@@ -337,6 +344,8 @@ def format_graph_bench(r: dict) -> str:
         f"  {r['us_per_tick']:.0f} us per tick ({r['us_per_car_tick']:.0f} us per car-tick)   "
         f"peak RSS {r['peak_rss_mb']:.0f} MB",
     ]
+    if "failsafe_ticks" in r:
+        lines.append(f"  failsafe car-ticks {r['failsafe_ticks']}, resent ticks {r['resent_ticks']}")
     if r.get("profile"):
         lines.append("  profile (cProfile own time): " + "  ".join(
             f"{k} {100 * v:.0f}%" for k, v in r["profile"].items() if v >= 0.005))
