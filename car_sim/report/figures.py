@@ -59,7 +59,8 @@ def plot_timeseries(run: dict, path: Path, title: str) -> Path:
         ax.plot(c["t"], c[key], label=key, color=colour)
     ax.set_ylabel("pedals [0-1]")
     ax.set_ylim(-0.05, 1.05)
-    ax.legend(loc="upper right", ncols=4, fontsize="small")
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=4, fontsize="small",
+              frameon=False, borderaxespad=0.1)
     ax = axes[4]
     ax.plot(c["t"], c["steer"], color="tab:blue", label="steering input [-1, 1]")
     ax.set_ylabel("steering input")
@@ -68,7 +69,9 @@ def plot_timeseries(run: dict, path: Path, title: str) -> Path:
              label="road-wheel angle [deg]")
     ax2.set_ylabel("road-wheel angle [deg]")
     lines = ax.get_lines() + ax2.get_lines()
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize="small")
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower left",
+              bbox_to_anchor=(0.0, 1.0), ncols=2, fontsize="small", frameon=False,
+              borderaxespad=0.1)
     axes[-1].set_xlabel("sim time [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
@@ -91,7 +94,8 @@ def plot_wheels(run: dict, path: Path, title: str) -> Path:
             ax.plot(ws["t"], ws[key][:, i] * scale, color=colours[i], label=name, lw=1.0)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", ncols=max(1, len(wheels)), fontsize="small")
+    axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=max(1, len(wheels)),
+                   fontsize="small", frameon=False, borderaxespad=0.1)
     axes[-1].set_xlabel("sim time [s]")
     return _save(fig, path)
 
@@ -218,23 +222,28 @@ CLOSE_UP_MAX_STRETCH = 8.0  # a path thinner than this in that frame is drawn no
 
 def _close_up_limits(ax, x, y) -> str:
     """Limits around the path, to scale (equal aspect) unless the path is
-    so long and thin that it would be a sliver; then the short side is
-    stretched and the returned note says so."""
-    pad = max(20.0, 0.05 * max(np.ptp(x), np.ptp(y)))
+    so long and thin that it would be a sliver; then each axis gets its own
+    scale (a weave on a long straight stays visible) and the returned note
+    says so."""
+    span_x, span_y = float(np.ptp(x)), float(np.ptp(y))
     cx, cy = 0.5 * (x.min() + x.max()), 0.5 * (y.min() + y.max())
-    w, h = np.ptp(x) + 2 * pad, np.ptp(y) + 2 * pad
-    note = ""
-    if w / h > CLOSE_UP_RATIO * CLOSE_UP_MAX_STRETCH or h / w > CLOSE_UP_MAX_STRETCH / CLOSE_UP_RATIO:
-        note = " (not to scale: the short side is stretched)"
-    elif w / h > CLOSE_UP_RATIO:
+    long_side, short_side = max(span_x, span_y), max(min(span_x, span_y), 1e-3)
+    if long_side / short_side > CLOSE_UP_RATIO * CLOSE_UP_MAX_STRETCH:
+        w = span_x + 2 * max(2.0, 0.05 * span_x)
+        h = span_y + 2 * max(2.0, 0.15 * span_y)
+        ax.set_xlim(cx - w / 2, cx + w / 2)
+        ax.set_ylim(cy - h / 2, cy + h / 2)
+        return " (not to scale: x and y scaled separately)"
+    pad = max(20.0, 0.05 * long_side)
+    w, h = span_x + 2 * pad, span_y + 2 * pad
+    if w / h > CLOSE_UP_RATIO:
         h = w / CLOSE_UP_RATIO
     else:
         w = h * CLOSE_UP_RATIO
     ax.set_xlim(cx - w / 2, cx + w / 2)
     ax.set_ylim(cy - h / 2, cy + h / 2)
-    if not note:
-        ax.set_aspect("equal", adjustable="box")
-    return note
+    ax.set_aspect("equal", adjustable="box")
+    return ""
 
 
 def plot_track(run: dict, world, surfaces, path: Path, title: str) -> Path:
