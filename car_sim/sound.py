@@ -270,7 +270,7 @@ def sound_from_bag(bag_dir, out, namespace: str | None = None, vehicle: str | No
 
     cars = pick_cars(bag_dir, namespace)
     if len(cars) > 1:
-        raise ConfigError(str(bag_dir), "--namespace", None,
+        raise ConfigError(str(bag_dir), "--namespace", "(not given)",
                           f"one of the cars in the bag: {', '.join(cars)}")
     run = load_run(bag_dir, cars[0])
     preset, params, how = resolve_vehicle(run, vehicle)

@@ -72,10 +72,10 @@ def report_car(bag_dir, out_dir, namespace: str = "", vehicle: str | None = None
     from . import figures
     from .data import friction_circle, friction_summary
 
+    world_params = load_world(world)    # refused before the bag is read
+    surfaces = load_surfaces()
     run = load_run(bag_dir, namespace)
     preset, params, how = resolve_vehicle(run, vehicle)
-    surfaces = load_surfaces()
-    world_params = load_world(world)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     car = f"/{namespace}" if namespace else "(no namespace)"
