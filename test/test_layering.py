@@ -1,5 +1,6 @@
-"""Layering (SPEC §2, STYLE 'Do' 2): pybullet is imported in exactly one
-module, the world adapter."""
+"""Layering (SPEC §2, STYLE 'Do' 2): pybullet is imported by the world
+adapter and by the visuals that draw its scene (the live window's bodies
+and debug items, offscreen frames), nowhere else."""
 
 import ast
 from pathlib import Path
@@ -17,10 +18,10 @@ def imported_modules(path: Path):
             yield node.module.split(".")[0]
 
 
-def test_pybullet_is_imported_only_by_the_world_adapter():
+def test_pybullet_is_imported_only_by_the_world_adapter_and_its_visuals():
     users = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
                    if {"pybullet", "pybullet_utils"} & set(imported_modules(p)))
-    assert users == ["world/bullet.py"]
+    assert users == ["world/bullet.py", "world/visuals.py"]
 
 
 def test_the_checker_sees_imports(tmp_path):

@@ -78,6 +78,7 @@ class SurfaceTable:
         self.sink_depth_m = col(lambda p: p.sink_depth_m)
         self.wading_drag_n_s2_m2 = col(lambda p: p.wading_drag_n_s2_m2)
         self.aquaplaning_speed_m_s = col(lambda p: p.aquaplaning_speed_m_s)
+        self.color_rgba = np.array([p.color_rgba for p in ps], dtype=float).reshape(-1, 4)
         self.mf_long = tuple(col(lambda p, k=k: getattr(p.mf_long, k)) for k in "BCDE")
         self.mf_lat = tuple(col(lambda p, k=k: getattr(p.mf_lat, k)) for k in "BCDE")
         self.peak_long = peak_slip(self.mf_long[0], self.mf_long[1], self.mf_long[3])

@@ -30,6 +30,9 @@ Standard outputs (SPEC §4; frames and joint names in
   imu_link) and ``vehicle_info``;
 * ``force_markers`` (visualization_msgs/MarkerArray) while force arrows are
   on, at ``force_arrows_rate_hz``; a DELETEALL when they are switched off;
+* ``effect_markers`` (MarkerArray in the car's ``odom``: dust on loose
+  ground, skid marks; :mod:`car_sim.world.overlays`) while the ``effects``
+  parameter is on, at ``force_arrows_rate_hz``; a DELETEALL when it goes off;
 * ``/diagnostics`` once a second of sim time (and once a wall second while
   a car is in failsafe, as ticks then come slowly), one status per car
   and one for the world.
@@ -57,7 +60,9 @@ controls and the powertrain are not reset (the gear stays in).  ``view_cmd``
 (car_sim_msgs/ViewCommand): TOGGLE_FORCE_ARROWS switches that car's force
 arrows; CYCLE_CAMERA and TOGGLE_WHEELS change the view state kept in
 :attr:`WorldNode.view` for a GUI (camera chase -> cockpit -> free, visual
-wheels shown or hidden); nothing is drawn for them here.  The
+wheels shown or hidden), which the live window of a ``gui`` run shows
+(:class:`car_sim.world.visuals.GuiView`, fed after each step, drawing at
+30 Hz paced to wall time; its V/Tab/T keys change the same state).  The
 ``force_arrows`` parameter sets the arrows of every car at once.
 """
 
@@ -89,6 +94,7 @@ from ..model.fastmath import cross
 from ..model.schema import ConfigError
 from ..model.tire import slip_angle_rad
 from ..sim.offline import OfflineSim
+from ..world.overlays import Effects, contact_in_base
 from . import common
 from . import world_outputs as out
 
@@ -125,6 +131,8 @@ PARAMETERS = {
                                   True),
     "force_arrows_rate_hz": (20.0, "force arrow rate [Hz] of sim time (at most, on output "
                              "ticks)", (0.1, 10000.0), True),
+    "effects": (False, "publish dust and skid marks as effect_markers (every car, at "
+                "force_arrows_rate_hz)", None, True),
 }
 
 
@@ -235,6 +243,7 @@ class WorldNode(Node):
         self._pending_reset = {}
         self.resets_refused = 0
         self._set_force_arrows(bool(p["force_arrows"]))
+        self._init_visuals(bool(p["effects"]))
         self._diag_every = max(1, int(round(DIAGNOSTICS_PERIOD_S * rate_hz)))
         self._diag_wall = time.monotonic()
         self._diag_tick = 0
@@ -245,7 +254,7 @@ class WorldNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics",
                                               common.TELEMETRY_QOS)
         self.state_pubs, self.odom_pubs, self.joint_pubs, self.imu_pubs = [], [], [], []
-        self.info_pubs, self.marker_pubs = [], []
+        self.info_pubs, self.marker_pubs, self.effect_pubs = [], [], []
         for i, ns in enumerate(names):
             t = lambda name, ns=ns: common.topic(ns, name)  # noqa: E731
             self.state_pubs.append(self.create_publisher(
@@ -258,6 +267,8 @@ class WorldNode(Node):
             self.info_pubs.append(self.create_publisher(
                 VehicleInfo, t("vehicle_info"), common.LATCHED_QOS))
             self.marker_pubs.append(self.create_publisher(MarkerArray, t("force_markers"),
+                                                          common.TELEMETRY_QOS))
+            self.effect_pubs.append(self.create_publisher(MarkerArray, t("effect_markers"),
                                                           common.TELEMETRY_QOS))
             self.create_subscription(Controls, t(common.CONTROLS),
                                      lambda m, i=i: self._answer(self._controls, i, m),
@@ -335,6 +346,8 @@ class WorldNode(Node):
                 self._arrow_scale = float(prm.value)
             elif prm.name == "force_arrows_rate_hz":
                 self._arrows_every = self._marker_period(prm.value)
+            elif prm.name == "effects":
+                self._set_effects(bool(prm.value))
 
     def _marker_period(self, rate_hz):
         """Ticks between markers: at most ``rate_hz``, on output ticks (so
@@ -524,6 +537,8 @@ class WorldNode(Node):
         self._angle = angle
         self._last_wc, self._last_cs = wc, cs_before
         self.spin_angle_rad += sim.state.wheels.omega_rad_s * sim.dt
+        if self.gui_view is not None:
+            self._show()
         if self.record:
             tel = sim.telemetry
             # rpm and gear as the powertrain answered them (NaN in failsafe)
@@ -629,6 +644,9 @@ class WorldNode(Node):
         if tick % self._arrows_every == 0 and self._last_wc is not None \
                 and any(v.force_arrows for v in self.view):
             self._publish_markers(stamp)
+        if self._effects is not None and tick % self._arrows_every == 0 \
+                and self._last_wc is not None:
+            self._publish_effects(stamp)
         if tick % self._diag_every == 0 and tick > 0:
             self._publish_diagnostics(stamp)
 
@@ -692,12 +710,9 @@ class WorldNode(Node):
         base_link as the car stood when the rays were cast (so they ride
         with the car, whatever it moved during the step)."""
         wc, cs0, tel = self._last_wc, self._last_cs, self.sim.telemetry
-        wv = self.sim._wheel_vehicle
-        Rt = cs0.rotation.transpose(0, 2, 1).take(wv, axis=0)                  # world -> body
-        base0 = (cs0.position - np.einsum("vij,vj->vi", cs0.rotation, self._com)).take(wv, axis=0)
-        point_b = np.einsum("wij,wj->wi", Rt, wc.point - base0)
-        axes_b = np.stack([np.einsum("wij,wj->wi", Rt, a)
-                           for a in (wc.forward, wc.left, wc.normal)])
+        base0 = cs0.position - np.einsum("vij,vj->vi", cs0.rotation, self._com)
+        point_b, axes_b = contact_in_base(cs0.rotation, base0, self.sim._wheel_vehicle,
+                                          wc.point, wc.forward, wc.left, wc.normal)
         forces = np.stack([tel.fx_n, tel.fy_n, tel.fz_n])
         for i in range(self.n):
             if not self.view[i].force_arrows:
@@ -706,6 +721,59 @@ class WorldNode(Node):
             self.marker_pubs[i].publish(out.force_markers(
                 out.frame(self.namespaces[i], "base_link"), stamp, point_b[w], axes_b[:, w],
                 forces[:, w], self._arrow_scale))
+
+    # -- visuals (car_sim.world.visuals, car_sim.world.overlays) -------------------
+    def _init_visuals(self, effects: bool):
+        """The live window of a gui run shows this node's view state (its
+        Tab key switches the force-arrow markers too); dust and skid marks
+        go out as effect_markers while ``effects`` is on.  Without either,
+        a tick pays two None tests for them."""
+        self._effects = None
+        self._set_effects(effects)
+        self.gui_view = self.sim.gui_view
+        if self.gui_view is not None:
+            self.gui_view.views = self.view
+            self.gui_view.on_toggle_arrows = lambda i: self._set_force_arrows(
+                not self.view[i].force_arrows, [i])
+
+    def _set_effects(self, on: bool):
+        if on and self._effects is None:
+            sim = self.sim
+            widths = [a.tire.width_m for v in sim.vehicles for a in v.axles for _ in (0, 1)]
+            self._effects = Effects(sim.table.names, sim.table.color_rgba, widths)
+        elif not on and self._effects is not None:
+            self._effects = None
+            stamp = common.tick_time(self.tick, self.dt_ns)
+            for i, ns in enumerate(self.namespaces):
+                self.effect_pubs[i].publish(out.delete_all_markers(out.frame(ns, "odom"), stamp))
+
+    def _show(self):
+        from ..world.visuals import frames_from_sim
+
+        def frames():
+            pt = [(m.rpm, m.gear, m.shifting, m.target_gear) if m is not None else None
+                  for m in self._pt]
+            return frames_from_sim(self.sim, self._last_wc, self._last_cs, self._angle,
+                                   self.spin_angle_rad, pt)
+
+        self.gui_view.tick(self.tick * self.sim.dt, frames)
+
+    def _publish_effects(self, stamp):
+        """Advance the dust and skid marks with the last step's contacts and
+        publish each car's (in its odom frame: they stay where they fell)."""
+        sim, wc, tel = self.sim, self._last_wc, self.sim.telemetry
+        e = self._effects
+        e.update(self.tick * sim.dt, wc.point, wc.forward, tel.contact, tel.surface_id,
+                 sim.state.wheels.slip_long, sim.state.wheels.slip_lat,
+                 sim.forward_speed().take(sim._wheel_vehicle))
+        dust, skid = e.dust(), e.skid_marks()
+        for i, ns in enumerate(self.namespaces):
+            w = self._wheels[i]
+            mine_d = (dust[4] >= w.start) & (dust[4] < w.stop)
+            mine_s = (skid[4] >= w.start) & (skid[4] < w.stop)
+            self.effect_pubs[i].publish(out.effect_markers(
+                out.frame(ns, "odom"), stamp, tuple(x[mine_d] for x in dust),
+                tuple(x[mine_s] for x in skid)))
 
     def _publish_diagnostics(self, stamp):
         now = time.monotonic()

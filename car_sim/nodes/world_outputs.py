@@ -31,11 +31,13 @@ import math
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, TransformStamped
+from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from car_sim_msgs.msg import VehicleInfo
 
 from ..model.vehicle import VehicleParams
+from ..world.overlays import force_arrow_ends
 from . import common
 
 # Diagonal variances of the IMU message.  The simulated IMU has no noise
@@ -129,7 +131,7 @@ def force_markers(frame_id, stamp, point_b, axes_b, forces_n, scale_m_per_n) -> 
     wheel's heading, left and ground normal, ``scale_m_per_n`` long per
     newton.  ``point_b`` (W, 3) and ``axes_b`` (3, W, 3) are in base_link,
     ``forces_n`` (3, W).  Namespaces ``fx``, ``fy``, ``fz``; id = wheel."""
-    ends = (point_b[None, :, :] + axes_b * (forces_n * scale_m_per_n)[:, :, None]).tolist()
+    ends = force_arrow_ends(point_b, axes_b, forces_n, scale_m_per_n).tolist()
     starts = [Point(x=x, y=y, z=z) for x, y, z in point_b.tolist()]
     markers = []
     for c, (ns, (r, g, b, a)) in enumerate(ARROW_COMPONENTS):
@@ -148,6 +150,44 @@ def force_markers(frame_id, stamp, point_b, axes_b, forces_n, scale_m_per_n) -> 
             m.scale.z = ARROW_HEAD_LENGTH_M
             m.color.r, m.color.g, m.color.b, m.color.a = r, g, b, a
             markers.append(m)
+    return MarkerArray(markers=markers)
+
+
+def effect_markers(frame_id, stamp, dust, skid) -> MarkerArray:
+    """Dust and skid marks (:class:`car_sim.world.overlays.Effects`) of one
+    car in its ``odom`` frame: namespace ``dust`` (id 0, a SPHERE_LIST with
+    one colour and opacity per particle, sized by their mean radius) and
+    ``skid`` (a LINE_LIST per tyre width, id = its rank, the marks' colour).
+    ``dust`` = (positions, radii, opacity, colours), ``skid`` = (starts,
+    ends, widths, colours), as the model returns them."""
+    pos, radius, alpha, rgb = dust[:4]
+    m = Marker()
+    m.header.stamp = stamp
+    m.header.frame_id = frame_id
+    m.ns, m.id, m.type, m.action = "dust", 0, Marker.SPHERE_LIST, Marker.ADD
+    m.pose.orientation.w = 1.0
+    d = 2.0 * float(np.mean(radius)) if len(radius) else 0.1
+    m.scale.x = m.scale.y = m.scale.z = d
+    m.color.a = 1.0
+    m.points = [Point(x=x, y=y, z=z) for x, y, z in pos.tolist()]
+    m.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for (r, g, b), a in zip(rgb.tolist(),
+                                                                      alpha.tolist())]
+    markers = [m]
+    a, b, width, rgb = skid[:4]
+    for k, w in enumerate(sorted(set(width.tolist()))):
+        sel = width == w
+        m = Marker()
+        m.header.stamp = stamp
+        m.header.frame_id = frame_id
+        m.ns, m.id, m.type, m.action = "skid", k, Marker.LINE_LIST, Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = float(w)
+        m.color.a = 1.0
+        pts = np.stack([a[sel], b[sel]], axis=1).reshape(-1, 3).tolist()
+        m.points = [Point(x=x, y=y, z=z) for x, y, z in pts]
+        cols = np.repeat(rgb[sel], 2, axis=0).tolist()
+        m.colors = [ColorRGBA(r=r, g=g, b=bb, a=0.85) for r, g, bb in cols]
+        markers.append(m)
     return MarkerArray(markers=markers)
 
 

@@ -69,6 +69,13 @@ class OfflineSim:
         self._half_rho = 0.5 * self.vs.air_density            # q = half_rho v^2
         self._half_rho_cd_a = self._half_rho * self.vs.drag_area_m2
         self._wheel_vehicle = L.vehicle
+        # The live window's visuals (car_sim.world.visuals): only with gui, so
+        # a headless run pays one None test per step for them.
+        self.gui_view = None
+        if gui:
+            from ..world.visuals import GuiView
+            self.gui_view = GuiView(self.world, self.vehicles)
+            self._spin_rad = np.zeros(self.vs.n_wheels)
 
     def resolve_spawn(self, spawn, index=0):
         """A spawn name of the world, an (x, y, yaw) tuple or its text
@@ -120,10 +127,23 @@ class OfflineSim:
         out = vs.step_powertrain(s, controls, speed, dt)                # powertrain
         drive, brake, refl = vs.wheel_torques(s, controls, out,        # drivetrain
                                               np.abs(speed)[self._wheel_vehicle], dt)
+        cs0 = self.cs
         wc, res = self.advance(controls.wheel_angle_rad, drive, brake, refl,  # world
                                out.output_torque_nm)
         self.last = (controls, out, wc, res)
+        if self.gui_view is not None:
+            self._show(controls, wc, cs0)
         return self.last
+
+    def _show(self, controls, wc, cs0):
+        """Feed the live window (GUI runs only): spin angles every tick, a
+        frame when one is due (the world node feeds its own, with the
+        powertrain answers it has)."""
+        from ..world.visuals import frames_from_sim
+
+        self._spin_rad += self.state.wheels.omega_rad_s * self.dt
+        self.gui_view.tick(self.t, lambda: frames_from_sim(
+            self, wc, cs0, controls.wheel_angle_rad, self._spin_rad))
 
     def advance(self, wheel_angle_rad, drive, brake, reflected, output_torque_nm):
         """The world's part of a tick: rays and suspension, tires and wheel

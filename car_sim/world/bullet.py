@@ -142,7 +142,10 @@ class BulletWorld:
     """A pybullet world of one :class:`WorldParams` and many vehicles."""
 
     def __init__(self, world: WorldParams, surfaces: SurfaceTable, gui: bool = False,
-                 rate_hz: float = DEFAULT_HZ, source: str = "world"):
+                 rate_hz: float = DEFAULT_HZ, source: str = "world", visual: bool | None = None):
+        """``visual`` gives the ground, patches and obstacles their surface
+        colours (default: with the GUI only); a DIRECT world renders them
+        offscreen (:mod:`car_sim.world.visuals`)."""
         for name in sorted(world.surfaces_used()):
             if name not in surfaces.index:
                 raise ConfigError(source, "surface", name,
@@ -153,6 +156,7 @@ class BulletWorld:
         self.surfaces = surfaces
         self.dt = 1.0 / rate_hz
         self.gui = gui
+        self.visual = gui if visual is None else bool(visual)
         with _QuietStdout():
             self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         self.cid = self.client._client
@@ -178,7 +182,7 @@ class BulletWorld:
         c = self.client
         col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
         vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
-                                  rgbaColor=self._color(surface, obstacle)) if self.gui else -1
+                                  rgbaColor=self._color(surface, obstacle)) if self.visual else -1
         body = c.createMultiBody(0.0, col, vis, basePosition=center, baseOrientation=orn)
         c.setCollisionFilterGroupMask(body, -1, GROUP_GROUND, GROUP_RAY | GROUP_CHASSIS)
         self._surface_of_body[body] = self.surfaces.id_of(surface)
@@ -187,13 +191,15 @@ class BulletWorld:
     def _build_world(self):
         w = self.params
         g = w.ground
-        self._static_box(g.surface, [g.center_m[0], g.center_m[1], -0.5],
-                         [g.size_m[0] / 2, g.size_m[1] / 2, 0.5])
+        # the flat ground and patches, by body id (an offscreen renderer draws them itself)
+        self.flat_bodies = [self._static_box(g.surface, [g.center_m[0], g.center_m[1], -0.5],
+                                             [g.size_m[0] / 2, g.size_m[1] / 2, 0.5])]
         c = self.client
         for p in w.patches:
             orn = c.getQuaternionFromEuler([0.0, 0.0, p.yaw_rad])
-            self._static_box(p.surface, [p.center_m[0], p.center_m[1], 0.0],
-                             [p.size_m[0] / 2, p.size_m[1] / 2, PATCH_RAISE_M], orn)
+            self.flat_bodies.append(self._static_box(
+                p.surface, [p.center_m[0], p.center_m[1], 0.0],
+                [p.size_m[0] / 2, p.size_m[1] / 2, PATCH_RAISE_M], orn))
         for s in w.slopes:
             theta = math.atan(s.grade)
             run, rise, t = s.length_m, s.length_m * s.grade, 0.5
@@ -233,7 +239,7 @@ class BulletWorld:
                                      numHeightfieldRows=cols, numHeightfieldColumns=rows)
         zmid = 0.5 * (z.max() + z.min()) - h.amplitude_m
         body = c.createMultiBody(0.0, col, -1, basePosition=[h.center_m[0], h.center_m[1], zmid])
-        if self.gui:
+        if self.visual:
             c.changeVisualShape(body, -1, rgbaColor=self._color(h.surface))
         c.setCollisionFilterGroupMask(body, -1, GROUP_GROUND, GROUP_RAY | GROUP_CHASSIS)
         self._surface_of_body[body] = self.surfaces.id_of(h.surface)
