@@ -109,6 +109,8 @@ def load_run(bag_dir: str | Path, namespace: str = "") -> dict:
                 out["vehicle_info"] = {"name": m.name}
                 continue
             name = wanted[conn.topic]
+            if rows[name] and rows[name][-1][0] == _t(m.header):
+                continue   # a tick sent again (resend_s) and its repeated answers
             if name == "wheel_states":
                 rows[name].append((_t(m.header), m.speed_m_s, m.fx_n, m.fy_n, m.fz_n,
                                    m.slip_ratio, m.slip_angle_rad, m.omega_rad_s,

@@ -51,6 +51,7 @@ def run_demo(vehicle: str = "skyline_2000gtr", runs_dir: str | Path = "runs",
             "sim_s": r["ticks"] / cfg.rate_hz, "ticks": r["ticks"],
             "tick_wall_s": r["wall_s"], "run_wall_s": wall_graph,
             "real_time_factor": r["ticks"] / cfg.rate_hz / r["wall_s"],
+            "resent_ticks": r["resent_ticks"], "failsafe_ticks": r["failsafe_ticks"],
             "bag": str(bag), "figures": figures}
 
 

@@ -48,9 +48,13 @@ def test_demo_records_a_bag_and_reads_its_figures_back(tmp_path):
     ticks = r["ticks"]
     assert ticks == round(load_drive(DRIVE).duration_s * 500)
     counts = r["figures"]["message_counts"]
-    for topic in ("/clock", "/wheel_states", "/controls", "/powertrain_state",
-                  "/wheel_torques"):
-        assert counts[topic] == ticks, (topic, counts[topic])
+    assert counts["/clock"] == ticks
+    # a tick not answered within resend_s (a loaded machine) goes out again,
+    # and so do the answers to it
+    assert counts["/wheel_states"] == ticks + r["resent_ticks"]
+    for topic in ("/controls", "/powertrain_state", "/wheel_torques"):
+        assert ticks <= counts[topic] <= ticks + r["resent_ticks"], (topic, counts[topic])
+    assert r["failsafe_ticks"] == 0
     ref = offline_speeds("skyline_2000gtr", ticks)
     assert r["figures"]["top_speed_kmh"] == ref.max() * 3.6
     stop = r["figures"]["stop"]

@@ -70,11 +70,18 @@ class Probe(Node):
             self._sub(Imu, t("imu"), q)
             self._sub(JointState, t("joint_states"), q)
             self._sub(MarkerArray, t("force_markers"), q)
-            self._sub(WheelStates, t("wheel_states"), common.LOCKSTEP_QOS)
+            self._sub(WheelStates, t("wheel_states"), common.LOCKSTEP_QOS, by_tick=True)
 
-    def _sub(self, kind, topic, qos):
+    def _sub(self, kind, topic, qos, by_tick=False):
         box = self.got.setdefault(topic, [])
-        self.create_subscription(kind, topic, box.append, qos)
+        if by_tick:
+            # a tick not answered within resend_s goes out again: keep one per tick
+            def keep(m, box=box):
+                if not box or m.tick != box[-1].tick:
+                    box.append(m)
+            self.create_subscription(kind, topic, keep, qos)
+        else:
+            self.create_subscription(kind, topic, box.append, qos)
 
 
 @pytest.fixture(scope="module")
