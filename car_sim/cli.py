@@ -153,7 +153,7 @@ def _cmd_run(args) -> int:
         print(f"{r['ticks']} ticks ({sim_s:g} s simulated) in {r['wall_s']:.2f} s wall: "
               f"{sim_s / max(r['wall_s'], 1e-9):.2f}x real time (composed){how}")
         if r.get("bag"):
-            print(f"bag: {r['bag']}")
+            print(f"bag: {cfg.record_dir}")
     else:
         r = run_processes(cfg)
         if r["returncode"] != 0:

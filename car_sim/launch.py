@@ -61,7 +61,7 @@ def _params(**kw):
     return [Parameter(k, value=v) for k, v in kw.items()]
 
 
-def build_graph(cfg: GraphConfig, context):
+def build_graph(cfg: GraphConfig, context, recorders=None):
     """World + per-vehicle nodes (not spinning yet)."""
     from .nodes.vehicle_nodes import DrivetrainNode, InputMapperNode, PowertrainNode
     from .nodes.world import WorldNode
@@ -71,7 +71,8 @@ def build_graph(cfg: GraphConfig, context):
         spawns=[s or "" for s in (cfg.spawns or [""] * len(cfg.vehicles))],
         world=cfg.world, rate_hz=float(cfg.rate_hz), duration_s=float(cfg.duration_s),
         record=bool(cfg.record_trace), answer_timeout_s=float(cfg.answer_timeout_s),
-        gui=bool(cfg.gui), **cfg.world_params))
+        gui=bool(cfg.gui), recorders=(1 if cfg.record_dir else 0) if recorders is None
+        else recorders, **cfg.world_params))
     nodes = [world]
     for preset, ns in zip(cfg.vehicles, cfg.namespaces):
         common = dict(vehicle=preset, rate_hz=float(cfg.rate_hz), use_sim_time=True)
@@ -86,6 +87,14 @@ def build_graph(cfg: GraphConfig, context):
         nodes.append(JoyDeviceNode(context=context, namespace=cfg.namespaces[0] or None,
                                    parameter_overrides=_params(device=cfg.joy_device)))
     return world, nodes
+
+
+def recorder_command(cfg: GraphConfig):
+    """The recorder's process: ``car-sim record`` acknowledging every /clock
+    it writes, which the world (``recorders`` = 1) waits for."""
+    import sys
+    return ([sys.executable, "-m", "car_sim.cli", "record", cfg.record_dir, "--ack-clock"]
+            + (["--overwrite"] if cfg.record_overwrite else []))
 
 
 def _recorder(cfg: GraphConfig, context):
@@ -104,8 +113,13 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
     ``extra_nodes(context) -> list[Node]`` adds nodes of the caller (a test
     probe, a publisher of commands) to the same executor; they are spun
     from before the first tick and destroyed at the end.  With
-    ``record_dir`` a recorder node joins the executor and its bag is
-    finalised at the end, however the run ends.
+    ``record_dir`` a recorder node joins the executor (first, so that it
+    sees every topic appear; the world starts once it is subscribed to
+    all of them) and its bag is finalised at the end, however the run ends.
+    (A recorder in a process of its own, acknowledging each /clock, was
+    measured slower here: the world then waits on a second process's
+    round trip every tick, and that process's rclpy dispatch per message
+    costs more than the in-process one.)
     ``on_tick(world)`` is called after every ``spin_once`` while ticking."""
     import rclpy
     from rclpy.experimental import EventsExecutor
@@ -126,7 +140,7 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
         if cfg.record_dir:
             recorder = _recorder(cfg, context)   # first: it must see every topic appear
             nodes.append(recorder)
-        world, graph = build_graph(cfg, context)
+        world, graph = build_graph(cfg, context, recorders=0)
         nodes += graph
         if extra_nodes is not None:
             nodes += list(extra_nodes(context))
@@ -150,20 +164,21 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
             if on_tick is not None:
                 on_tick(world)
         wall = time.monotonic() - wall0
-        if recorder is not None and context.ok() and not stop:
-            # let the recorder take what the last tick published
-            t_end = time.monotonic() + 0.5
-            while time.monotonic() < t_end and not recorder.caught_up():
-                executor.spin_once(timeout_sec=0.02)
+        bag = None
+        if recorder is not None:
+            if context.ok() and not stop:
+                # let the recorder take what the last tick published
+                t_end = time.monotonic() + 0.5
+                while time.monotonic() < t_end and not recorder.caught_up():
+                    executor.spin_once(timeout_sec=0.02)
+            bag = recorder.close()   # its summary: path, counts, error
         return {"trace": world.trace, "wall_s": wall, "ticks": world.tick,
                 "telemetry": world.sim.telemetry, "interrupted": not world.done,
                 "failsafe_ticks": sum(world.failsafe_ticks), "resent_ticks": world.resent_ticks,
-                "bag": recorder.close() if recorder is not None else None}
-    except Exception:
-        if recorder is not None:
-            recorder.close()
-        raise
+                "recorder_waits": world.recorder_waits, "bag": bag}
     finally:
+        if recorder is not None:
+            recorder.close()   # a second close is a no-op
         if executor is not None:
             executor.shutdown()
         for n in nodes:
@@ -213,8 +228,7 @@ def process_commands(cfg: GraphConfig, trace_file: str = "", stats_file: str = "
     out = []
     if cfg.record_dir:
         # first, and waited for by the world (``recorders``), so it misses nothing
-        out.append(("recorder", [sys.executable, "-m", "car_sim.cli", "record", cfg.record_dir]
-                    + (["--overwrite"] if cfg.record_overwrite else [])))
+        out.append(("recorder", recorder_command(cfg)))
     out += [("world", cmd("world", "", dict(
         vehicles=list(cfg.vehicles), namespaces=cfg.namespaces,
         spawns=[s or "" for s in (cfg.spawns or [""] * len(cfg.vehicles))], world=cfg.world,
@@ -276,6 +290,7 @@ def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 0.0
     import os
     import signal
     import subprocess
+    import sys
 
     def on_signal(signum, _frame):
         raise Stopped(signal.Signals(signum).name)
@@ -294,9 +309,12 @@ def run_processes(cfg: GraphConfig, trace_file: str = "", timeout_s: float = 0.0
                     out = open(os.path.join(log_dir, name.strip("/").replace("/", "_") + ".log"),
                                "w")
                     logs.append(out)
+                # the nodes' output goes to stderr (or a log): stdout stays for
+                # the caller's own (JSON) output
                 procs.append((name, subprocess.Popen(
                     argv, preexec_fn=_die_with_parent, start_new_session=True,
-                    stdout=out, stderr=subprocess.STDOUT if out else None)))
+                    stdout=out or sys.stderr.fileno(),
+                    stderr=subprocess.STDOUT if out else None)))
             world = dict(procs)["world"]
             rc = world.wait(timeout=timeout_s or None)
         except Stopped as exc:

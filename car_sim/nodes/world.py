@@ -119,6 +119,9 @@ PARAMETERS = {
                             "(own process) [s]", (0.1, 3600.0), False),
     "recorders": (0, "recorders (or other subscribers) to wait for on every lockstep topic "
                   "before the first tick", (0, 100), False),
+    "recorder_lag_ticks": (2, "with recorders: publish tick k only once a recorder has "
+                           "acknowledged /clock of tick k - this (0 = do not wait)", (0, 1000),
+                           False),
     "resend_s": (0.25, "wall time after which a tick's wheel_states go out again [s]",
                  (0.001, 3600.0), True),
     "duration_s": (0.0, "stop after this sim time (0 = run) [s]", (0.0, 1e9), False),
@@ -199,6 +202,11 @@ class WorldNode(Node):
         self.timeout_s = float(p["answer_timeout_s"])
         self.resend_s = float(p["resend_s"])
         self.recorders = int(p["recorders"])
+        self.recorder_lag_ticks = int(p["recorder_lag_ticks"])
+        self._acked_tick = -1           # the last /clock a recorder acknowledged
+        self._held = False              # a tick waiting for the recorder
+        self._held_since = 0.0
+        self.recorder_waits = 0
         self.discovery_timeout_s = float(p["discovery_timeout_s"])
         self.duration_s = float(p["duration_s"])
         self.trace_file = str(p["trace_file"])
@@ -249,6 +257,10 @@ class WorldNode(Node):
         self._diag_tick = 0
 
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", common.LOCKSTEP_QOS)
+        self.ack_sub = None
+        if self.recorders and self.recorder_lag_ticks:
+            self.ack_sub = self.create_subscription(ClockMsg, RECORDER_ACK_TOPIC, self._on_ack,
+                                                    common.LOCKSTEP_QOS)
         self.tf_pub = self.create_publisher(TFMessage, "/tf", common.TELEMETRY_QOS)
         self.tf_static_pub = self.create_publisher(TFMessage, "/tf_static", common.LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics",
@@ -450,6 +462,8 @@ class WorldNode(Node):
         return not (self._failsafe[i] and self._silent[i])
 
     def _maybe_step(self):
+        if self._held:
+            return   # this tick is not out yet (waiting for the recorder)
         if not all(self._ready(i) for i in range(self.n) if self._waited_for(i)):
             return
         if any(self._failsafe):
@@ -468,8 +482,36 @@ class WorldNode(Node):
             return
         self._maybe_step()
 
+    def _on_ack(self, m):
+        ns = m.clock.sec * 1_000_000_000 + m.clock.nanosec
+        self._acked_tick = max(self._acked_tick, ns // self.dt_ns)
+        if self._held and self._acked_tick >= self.tick - self.recorder_lag_ticks:
+            self._held = False
+            self._publish_tick()
+
+    def _publish_when_recorded(self):
+        """Tick k goes out once the recorder has written /clock of tick
+        k - recorder_lag_ticks (a recorder in its own process then stays
+        within a tick or two, far inside every publisher's history)."""
+        if self.ack_sub is not None and self._acked_tick < self.tick - self.recorder_lag_ticks:
+            if not self._held:
+                self.recorder_waits += 1
+            self._held, self._held_since = True, time.monotonic()
+            return
+        self._publish_tick()
+
     def _watchdog(self):
         if not self._started or self.done:
+            return
+        if self._held:
+            if time.monotonic() - self._held_since >= self.timeout_s:
+                self.get_logger().error(
+                    f"the recorder acknowledged no /clock for {self.timeout_s:g} s: going on "
+                    "without waiting for it (the bag may miss messages from here on)")
+                self.destroy_subscription(self.ack_sub)
+                self.ack_sub = None
+                self._held = False
+                self._publish_tick()
             return
         if any(self._failsafe) and time.monotonic() - self._diag_wall >= DIAGNOSTICS_STALLED_S:
             self._publish_diagnostics(common.tick_time(self.tick, self.dt_ns))
@@ -561,7 +603,7 @@ class WorldNode(Node):
         if self.duration_s > 0 and self.tick * self.dt_ns >= self.duration_s * 1e9 - 1:
             self.done = True
             return
-        self._publish_tick()
+        self._publish_when_recorded()
 
     # -- outputs ----------------------------------------------------------------
     def _build_messages(self):
@@ -815,6 +857,7 @@ class WorldNode(Node):
         super().destroy_node()
 
 
+RECORDER_ACK_TOPIC = "/_recorder/clock_ack"   # car_sim.record.node.ACK_TOPIC
 ANSWERS = ("/" + common.CONTROLS, "/" + common.POWERTRAIN_STATE, "/" + common.WHEEL_TORQUES)
 
 
@@ -828,7 +871,7 @@ def endpoints_matched(world: WorldNode) -> bool:
     r = world.recorders
     if any(pub.get_subscription_count() < 3 + r for pub in world.state_pubs):
         return False
-    if r and world.clock_pub.get_subscription_count() < 3 * world.n + r:
+    if r and world.clock_pub.get_subscription_count() < r:
         return False
     for ns in world.namespaces:
         # graph counts: the world's own subscriptions are among them
@@ -836,6 +879,8 @@ def endpoints_matched(world: WorldNode) -> bool:
                   or world.count_subscribers(common.topic(ns, common.POWERTRAIN_STATE)) < 2 + r
                   or world.count_subscribers(common.topic(ns, common.WHEEL_TORQUES)) < 1 + r):
             return False
+    if world.ack_sub is not None and world.ack_sub.get_publisher_count() < 1:
+        return False
     return all(sub.get_publisher_count() >= 1 for sub in world.subscriptions
                if sub.topic_name.endswith(ANSWERS))
 

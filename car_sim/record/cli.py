@@ -41,7 +41,7 @@ def _cmd_record(args) -> int:
                             compression=args.compression, chunk_size=chunk,
                             flush_period_s=args.flush_period_s,
                             clock="wall" if args.wall_time else "sim",
-                            include_hidden=args.include_hidden)
+                            include_hidden=args.include_hidden, ack_clock=args.ack_clock)
         executor = EventsExecutor()
         executor.add_node(node)
         # spin_once in a loop: EventsExecutor.spin() did not dispatch for a
@@ -99,6 +99,9 @@ def register(sub) -> None:
                    "recorder loses (default 1)")
     p.add_argument("--wall-time", action="store_true",
                    help="log at wall time instead of /clock sim time")
+    p.add_argument("--ack-clock", action="store_true",
+                   help="acknowledge every /clock written (for a world run with 'recorders' "
+                   "> 0, which then never gets more than recorder_lag_ticks ahead)")
     p.add_argument("--include-hidden", action="store_true",
                    help="also record hidden topics (a name part starting with '_')")
     p.set_defaults(func=_cmd_record)

@@ -40,11 +40,17 @@ import time
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..model.schema import ConfigError
 from . import writer as bagwriter
 
 CLOCK_TOPIC = "/clock"
+# The recorder's acknowledgement of each /clock it has written (hidden: a
+# name part starting with "_", so recorders leave it out).
+ACK_TOPIC = "/_recorder/clock_ack"
+ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                     reliability=ReliabilityPolicy.RELIABLE)
 _PLAIN, _STAMPED, _CLOCK = 0, 1, 2
 _STAMP_FIRST_FIELDS = ("std_msgs/Header", "builtin_interfaces/Time")
 
@@ -118,7 +124,8 @@ class RecorderNode(Node):
                  overwrite: bool = False, compression: str = "zstd",
                  chunk_size: int = bagwriter.DEFAULT_CHUNK_SIZE, flush_period_s: float = 1.0,
                  discovery_period_s: float = 0.5, clock: str = "sim",
-                 include_hidden: bool = False, node_name: str = "recorder", **kwargs):
+                 include_hidden: bool = False, node_name: str = "recorder",
+                 ack_clock: bool = False, **kwargs):
         if clock not in ("sim", "wall"):
             raise ConfigError("recorder", "clock", clock, "sim or wall")
         try:
@@ -149,6 +156,13 @@ class RecorderNode(Node):
         self._since_flush = 0
         self._closed = False
         self._summary = None
+        # ``ack_clock``: every /clock written goes back out on ACK_TOPIC (the
+        # same bytes), so a world with ``recorders`` can keep at most a tick
+        # or two ahead of this recorder -- in its own process it then never
+        # falls behind far enough to lose a sample, and costs the graph
+        # little more than one subscriber per topic
+        self._ack = (self.create_publisher(ClockMsg, ACK_TOPIC, ACK_QOS) if ack_clock
+                     else None)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.discover()
         self.create_timer(discovery_period_s, self.discover, clock=steady)
@@ -224,6 +238,8 @@ class RecorderNode(Node):
             if t is not None:
                 self._clock_ns = t
             log_ns = self._clock_ns
+            if self._ack is not None and topic not in self._recorded:
+                self._ack.publish(data)
         else:
             log_ns = self._clock_ns
         if topic not in self._recorded:
@@ -235,6 +251,8 @@ class RecorderNode(Node):
             self._fail(exc)
             return
         self.received[topic] += 1
+        if self._ack is not None and kind == _CLOCK:
+            self._ack.publish(data)   # written: the world may go on
         self._since_flush += 1
         now = time.monotonic()
         if self.first_wall is None:
