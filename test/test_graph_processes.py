@@ -92,3 +92,26 @@ def test_nodes_die_with_a_killed_launcher():
     finally:
         for pid in tagged_pids(tag):
             os.kill(pid, signal.SIGKILL)
+
+
+def test_processes_mode_records_every_tick(tmp_path):
+    """``--record`` with one process per node: the recorder is a process of
+    its own, the world waits for it before the first tick and stays within
+    two ticks of it, so the bag holds every message of every tick."""
+    from car_sim.launch import GraphConfig, run_processes
+    from car_sim.record.bag import bag_info
+
+    bag = tmp_path / "bag"
+    cfg = GraphConfig(vehicles=["skyline_2000gtr"], duration_s=2.0,
+                      drive="launch_brake_slalom", record_dir=str(bag))
+    r = run_processes(cfg, stats_file=str(tmp_path / "stats.json"), timeout_s=300)
+    assert r["returncode"] == 0
+    import json
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    counts = {t["name"]: t["count"] for t in bag_info(bag)["topics"]}
+    assert counts["/clock"] == stats["ticks"] == 1000
+    assert counts["/wheel_states"] == 1000 + stats["resent_ticks"]
+    for topic in ("/controls", "/powertrain_state", "/wheel_torques"):
+        assert 1000 <= counts[topic] <= 1000 + stats["resent_ticks"], (topic, counts[topic])
+    assert counts["/odom"] == counts["/imu"] == 200        # 100 Hz of sim time
+    assert counts["/vehicle_info"] == counts["/tf_static"] == 1
