@@ -77,6 +77,15 @@ class ProgrammePlayer:
             self._next += 1
         return {**self.values, "gear_request": gear, "shift": shift}
 
+    def fill(self, inputs, tick: int) -> None:
+        """Set ``inputs`` (a :class:`car_sim.model.vehicle_set.DriverInputs`,
+        every car alike) to the programme's values for ``tick``."""
+        p = self.at(tick)
+        for k in CONTINUOUS:
+            getattr(inputs, k)[:] = p[k]
+        inputs.gear_request[:] = p["gear_request"]
+        inputs.shift[:] = p["shift"]
+
 
 def load_drive(name_or_path: str) -> DriveProgramme:
     from .config import load_yaml, resolve_preset

@@ -24,11 +24,7 @@ def offline_speeds(vehicle, ticks):
     # wheel_states of tick k carry the speed after k steps: tick 0 is the start
     speeds = [float(sim.forward_speed()[0])]
     for k in range(ticks - 1):
-        p = player.at(k)
-        for key in ("throttle", "brake", "clutch", "handbrake", "steer"):
-            getattr(inp, key)[:] = p[key]
-        inp.gear_request[:] = p["gear_request"]
-        inp.shift[:] = p["shift"]
+        player.fill(inp, k)
         sim.step(inp)
         speeds.append(float(sim.forward_speed()[0]))
     sim.close()

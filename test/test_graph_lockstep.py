@@ -20,11 +20,7 @@ def offline_trace(vehicles, ticks):
     inp = DriverInputs.neutral(len(vehicles))
     out = []
     for k in range(ticks):
-        p = player.at(k)
-        for key in ("throttle", "brake", "clutch", "handbrake", "steer"):
-            getattr(inp, key)[:] = p[key]
-        inp.gear_request[:] = p["gear_request"]
-        inp.shift[:] = p["shift"]
+        player.fill(inp, k)
         sim.step(inp)
         t = sim.telemetry
         pt = sim.state.powertrain

@@ -404,11 +404,7 @@ class InputMapperNode(_VehicleNode):
         self._last_tick = ws.tick
         i = self.inputs
         if self.player is not None:
-            p = self.player.at(ws.tick)
-            for k in _INPUT_FIELDS:
-                getattr(i, k)[:] = p[k]
-            i.gear_request[:] = p["gear_request"]
-            i.shift[:] = p["shift"]
+            self.player.fill(i, ws.tick)
         else:
             cmd, problems = self.mapper.step(ws.tick, ws.speed_m_s)
             if problems:
