@@ -2,8 +2,8 @@
 # straight.  A full-throttle launch through four gears (shifts at fixed
 # times, near the top of first, second and third), a stop from about
 # 160 km/h on full brake, a restart in first, a weave at about 37 km/h in
-# second, a stop and the handbrake.  Times in s; the inputs a step names stay until another changes
-# them.
+# second, a stop and the handbrake.  Times in s; the inputs a step names
+# stay until another changes them.
 name: demo
 description: launch, full stop from speed, weave, handbrake
 steps:
