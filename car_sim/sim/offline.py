@@ -52,7 +52,8 @@ class OfflineSim:
         self.table = SurfaceTable(load_surfaces())
         self.vs = VehicleSet(self.vehicles, self.table)
         self.state = self.vs.initial_state(gear)
-        self.world = BulletWorld(self.world_params, self.table, gui=gui, rate_hz=rate_hz)
+        # physics in DIRECT always; a gui run watches it in a window of its own
+        self.world = BulletWorld(self.world_params, self.table, rate_hz=rate_hz)
         self.dt = self.world.dt
         poses = [self.resolve_spawn(s, i) for i, s in enumerate(spawns or [None] * len(vehicles))]
         self.world.add_vehicles(self.vehicles, poses)
@@ -74,7 +75,7 @@ class OfflineSim:
         self.gui_view = None
         if gui:
             from ..world.visuals import GuiView
-            self.gui_view = GuiView(self.world, self.vehicles)
+            self.gui_view = GuiView(self.world_params, self.table, self.vehicles)
             self._spin_rad = np.zeros(self.vs.n_wheels)
 
     def resolve_spawn(self, spawn, index=0):
@@ -188,4 +189,6 @@ class OfflineSim:
             self.step(inp)
 
     def close(self):
+        if self.gui_view is not None:
+            self.gui_view.close()
         self.world.close()

@@ -19,6 +19,7 @@ of mass; they collide with each other and with obstacles, not with the rays.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 from itertools import chain
 from operator import itemgetter
@@ -168,9 +169,22 @@ class BulletWorld:
         if gui:
             c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
         self._surface_of_body = {}
-        self._build_world()
+        with self.no_rendering():
+            self._build_world()
         self.vehicles: list[VehicleParams] = []
         self.bodies: list[int] = []
+
+    @contextmanager
+    def no_rendering(self):
+        """With the GUI, the window does not draw while bodies are made: each
+        new body otherwise waits for a frame (~0.1 s with software OpenGL)."""
+        if self.gui:
+            self.client.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 0)
+        try:
+            yield
+        finally:
+            if self.gui:
+                self.client.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 1)
 
     # -- world ----------------------------------------------------------
     def _color(self, surface: str, obstacle=False):
@@ -251,6 +265,10 @@ class BulletWorld:
         Each car starts at its unloaded ride height (springs at free length,
         wheels touching) and settles under its weight.
         """
+        with self.no_rendering():
+            self._add_vehicles(vehicles, poses)
+
+    def _add_vehicles(self, vehicles, poses):
         c = self.client
         self.vehicles = list(vehicles)
         mounts, lengths, radii = [], [], []

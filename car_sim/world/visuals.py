@@ -62,6 +62,10 @@ ARROW_RGB = ((255, 0, 0), (0, 255, 0), (0, 0, 255))     # Fx, Fy, Fz (as the mar
 RAY_RGB = (0, 220, 220)          # a ray whose wheel touches the ground
 RAY_OFF_RGB = (140, 140, 140)    # a ray that finds nothing (wheel at full droop)
 SKID_OPACITY = 0.7
+# In the window, the patches' tops are drawn this high over the ground (the
+# physics has 2 mm, which the window's depth buffer does not resolve at a
+# few metres: the patches flicker or vanish under the ground).
+WINDOW_PATCH_TOP_M = 0.02
 SKY_TOP = np.array([0.52, 0.68, 0.88]) * 255
 SKY_HORIZON = np.array([0.84, 0.89, 0.94]) * 255
 DEFAULT_ARROW_SCALE_M_PER_N = 5e-4   # as the world node's force_arrow_scale_m_per_n
@@ -299,9 +303,10 @@ def _visual_shape(client, shapes):
         visualFrameOrientations=[list(s[4]) for s in shapes])
 
 
-def _visual_body(client, shapes):
+def _visual_body(client, shapes, position=(0.0, 0.0, 0.0), quaternion=(0.0, 0.0, 0.0, 1.0)):
     """A body of visual shapes only (no collision shape, no mass)."""
-    return client.createMultiBody(0.0, -1, _visual_shape(client, shapes))
+    return client.createMultiBody(0.0, -1, _visual_shape(client, shapes),
+                                  basePosition=list(position), baseOrientation=list(quaternion))
 
 
 _IDENTITY_Q = (0.0, 0.0, 0.0, 1.0)
@@ -389,14 +394,14 @@ class GroundGrid:
     distance."""
 
     def __init__(self, client, spacing_m: float = 10.0, half_extent_m: float = 100.0,
-                 width_m: float = 0.08):
+                 width_m: float = 0.08, top_z_m: float = WINDOW_PATCH_TOP_M + 0.01):
         self.client = client
         self.spacing = spacing_m
         n = int(round(half_extent_m / spacing_m))
         self.offsets = np.arange(-n, n + 1) * spacing_m
         length = 2 * half_extent_m + 2 * spacing_m
-        z_half = 0.0008
-        self.z = PATCH_RAISE_M + z_half + 0.0004
+        z_half = 0.002
+        self.z = top_z_m - z_half
         self.along_x = [_visual_body(client, [(pybullet.GEOM_BOX, {
             "halfExtents": [length / 2, width_m / 2, z_half]}, GRID, [0, 0, 0], _IDENTITY_Q)])
             for _ in self.offsets]
@@ -801,61 +806,426 @@ class SceneRenderer:
 KEY_CAMERA = (ord("v"), ord("V"))
 KEY_ARROWS = (9, ord("f"), ord("F"))         # Tab (pybullet reports it as ASCII 9), F
 KEY_WHEELS = (ord("t"), ord("T"))
-GUI_MAX_SKID_LINES = 300
+GUI_SKID_LINES = 300          # newest skid-mark segments kept in the window
+GUI_DUST_LINES = 120          # dust particles shown in the window
+_NOWHERE = [0.0, 0.0, -50.0]  # a line from here to here draws nothing
+
+# Seven-segment digits: segments a..g, each a line in a unit cell (x right, y up).
+_SEGMENTS = {"a": ((0, 1), (1, 1)), "b": ((1, 1), (1, 0.5)), "c": ((1, 0.5), (1, 0)),
+             "d": ((0, 0), (1, 0)), "e": ((0, 0), (0, 0.5)), "f": ((0, 0.5), (0, 1)),
+             "g": ((0, 0.5), (1, 0.5))}
+_DIGITS = {"0": "abcdef", "1": "bc", "2": "abdeg", "3": "abcdg", "4": "bcfg", "5": "acdfg",
+           "6": "acdefg", "7": "abc", "8": "abcdefg", "9": "abcdfg", "r": "eg", "n": "ceg",
+           "-": "g", " ": ""}
+_LIT, _UNLIT = (1.0, 1.0, 1.0), (0.22, 0.22, 0.24)
+
+
+class _DebugLines:
+    """pybullet user debug lines by key.  Creating a line waits for a frame
+    of the window; replacing one (same id) does not, so lines are made once
+    and then only replaced -- a line that should vanish is replaced by an
+    empty one, never removed."""
+
+    def __init__(self, client):
+        self.client = client
+        self.ids = {}
+        self.last = {}
+
+    def set(self, key, a, b, rgb, width=2.0):
+        a = [float(x) for x in a]
+        b = [float(x) for x in b]
+        rgb = [float(x) for x in rgb]
+        state = (a, b, rgb, width)
+        if self.last.get(key) == state:
+            return
+        self.last[key] = state
+        old = self.ids.get(key, -1)
+        kw = {"replaceItemUniqueId": old} if old >= 0 else {}
+        self.ids[key] = self.client.addUserDebugLine(a, b, rgb, width, **kw)
+
+    def hide(self, key):
+        if key in self.ids:
+            self.set(key, _NOWHERE, _NOWHERE, (0, 0, 0), 1.0)
+
+
+class _WindowHud:
+    """The HUD of the window, drawn with debug lines in front of the camera:
+    a tachometer (arc, ticks, red zone, needle), the gear, the speed and
+    the rpm in seven-segment digits, and a SHIFT lamp, in the bottom-right
+    corner.  Laid out in units of half the screen height (x right, y up)
+    from that corner, on a plane ``DEPTH_M`` ahead of the eye, and sent in
+    world coordinates every frame (replacing a line costs microseconds)."""
+
+    DEPTH_M = 0.5                     # HUD plane in front of the eye
+    ANCHOR_NDC = (0.97, -0.95)        # bottom-right corner of the layout
+
+    def __init__(self, client, lines: _DebugLines, rev_limit_rpm: float):
+        self.client = client
+        self.lines = lines
+        self.full_rpm = 1000.0 * math.ceil((rev_limit_rpm + 600.0) / 1000.0)
+        self.rev_limit_rpm = rev_limit_rpm
+        self.center = np.array([-0.64, 0.21])
+        self.radius = 0.16
+        self._frame = None
+
+    def _w(self, xy):
+        """World point of a layout point."""
+        eye, right, up, fwd, p00, p11 = self._frame
+        d = self.DEPTH_M
+        ax, ay = self.ANCHOR_NDC
+        return eye + fwd * d + right * (ax * d / p00 + xy[0] * d / p11) \
+            + up * ((ay + xy[1]) * d / p11)
+
+    def _line(self, key, a, b, rgb, width):
+        self.lines.set(("hud",) + key, self._w(a), self._w(b), rgb, width)
+
+    def _label(self, key, text, xy, height, rgb):
+        """``text`` in the HUD's 5x7 font (:mod:`car_sim.world.hud`), each
+        row's runs of ink one line (debug text would be re-sent whole, and
+        waits for a frame of the window)."""
+        cell = height / hudlib.GLYPH_H
+        for k, ch in enumerate(text.upper()):
+            bits = hudlib._GLYPH_BITS.get(ch, hudlib._GLYPH_BITS[" "])
+            x_ch = xy[0] + k * (hudlib.GLYPH_W + 1) * cell
+            for row in range(hudlib.GLYPH_H):
+                y = xy[1] + (hudlib.GLYPH_H - 1 - row + 0.5) * cell
+                cols = np.flatnonzero(bits[row])
+                runs = np.split(cols, np.flatnonzero(np.diff(cols) > 1) + 1) if len(cols) else []
+                for j, run in enumerate(runs):
+                    self._line((key, k, row, j), (x_ch + run[0] * cell, y),
+                               (x_ch + (run[-1] + 1) * cell, y), rgb, 2.0)
+
+    def _digits(self, name, text, origin, height, width_px=3.0):
+        w = 0.55 * height
+        for k, ch in enumerate(text):
+            lit = _DIGITS.get(ch, "")
+            o = np.asarray(origin) + np.array([k * 1.5 * w, 0.0])
+            for seg, ((x0, y0), (x1, y1)) in _SEGMENTS.items():
+                self._line((name, k, seg), o + (x0 * w, y0 * height), o + (x1 * w, y1 * height),
+                           _LIT if seg in lit else _UNLIT, width_px)
+
+    def draw(self, eye, right, up, p00: float, p11: float, s: hudlib.HudState):
+        """``eye``, ``right``, ``up``: the window camera's position and axes;
+        ``p00``, ``p11``: its projection's x and y scales."""
+        right, up = np.asarray(right, float), np.asarray(up, float)
+        self._frame = (np.asarray(eye, float), right, up, np.cross(up, right), p00, p11)
+        c, r = self.center, self.radius
+        n = 27
+        for k in range(n):
+            a0 = math.radians(hudlib.ARC_START_DEG - hudlib.ARC_SWEEP_DEG * k / n)
+            a1 = math.radians(hudlib.ARC_START_DEG - hudlib.ARC_SWEEP_DEG * (k + 1) / n)
+            red = (k + 0.5) / n * self.full_rpm >= self.rev_limit_rpm
+            self._line(("arc", k), c + r * np.array([math.cos(a0), math.sin(a0)]),
+                       c + r * np.array([math.cos(a1), math.sin(a1)]),
+                       (0.85, 0.2, 0.15) if red else (0.9, 0.9, 0.9), 3.0)
+        for k in range(int(self.full_rpm // 1000) + 1):
+            a = math.radians(hudlib.ARC_START_DEG - hudlib.ARC_SWEEP_DEG * k * 1000 / self.full_rpm)
+            u = np.array([math.cos(a), math.sin(a)])
+            self._line(("tick", k), c + u * 0.8 * r, c + u * r, (0.9, 0.9, 0.9), 2.0)
+        rpm = s.rpm if math.isfinite(s.rpm) else 0.0
+        a = math.radians(hudlib.ARC_START_DEG - hudlib.ARC_SWEEP_DEG
+                         * min(max(rpm / self.full_rpm, 0.0), 1.0))
+        self._line(("needle",), c, c + 0.9 * r * np.array([math.cos(a), math.sin(a)]),
+                   (1.0, 0.6, 0.1), 4.0)
+        self._digits("rpm", f"{rpm:4.0f}"[-4:], c + (-0.06, -0.095), 0.032, 2.0)
+        kmh = abs(s.speed_m_s) * 3.6 if math.isfinite(s.speed_m_s) else 0.0
+        self._digits("speed", f"{min(kmh, 999):3.0f}", c + (0.23, -0.08), 0.06)
+        shown = s.target_gear if s.shifting else s.gear
+        self._digits("gear", hudlib.gear_label(shown).lower(), c + (0.27, 0.055), 0.095, 4.0)
+        lamp = (1.0, 0.75, 0.1) if s.shifting else _UNLIT
+        x0, y0, x1, y1 = c[0] + 0.25, c[1], c[0] + 0.37, c[1] + 0.045
+        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+        for k in range(4):
+            self._line(("lamp", k), corners[k], corners[(k + 1) % 4], lamp, 2.0)
+        self._label("shift", "SHIFT", (x0 + 0.012, y0 + 0.008), 0.03,
+                    (1.0, 0.75, 0.1) if s.shifting else (0.5, 0.5, 0.5))
+        self._label("kmh", "KM/H", c + (0.245, -0.125), 0.03, (0.8, 0.8, 0.8))
+        self._label("rpm", "X1000 RPM", c + (-0.1, -0.14), 0.022, (0.8, 0.8, 0.8))
+
+
+class WindowScene:
+    """What the window shows: a scene of its own -- the world's ground,
+    patches, slopes and obstacles in their colours, visual bodies of the
+    cars, ground lines, debug lines for arrows, rays, dust, skid marks and
+    the HUD -- drawn from :class:`CarFrame` s.  Runs in the window's process
+    (:class:`GuiView`); with ``gui`` False on a DIRECT client (no display:
+    the same commands, nothing drawn), which tests use.
+
+    Only moving a body or replacing a debug line is sent per frame: those
+    return at once, while creating a line or a body, or sending debug text,
+    waits for a frame of the window (~10 ms here with software OpenGL).
+    So every line is made when the scene is built (with rendering off, each
+    then takes microseconds), and a line that should vanish is replaced by
+    an empty one."""
+
+    def __init__(self, world_params, surfaces, vehicles, gui: bool = True,
+                 effects: bool = True, arrow_scale_m_per_n: float = DEFAULT_ARROW_SCALE_M_PER_N):
+        self.viewer = BulletWorld(world_params, surfaces, gui=gui, visual=True)
+        c = self.client = self.viewer.client
+        self.gui = gui
+        self.geometries = [car_geometry(v) for v in vehicles]
+        self.arrow_scale = arrow_scale_m_per_n
+        self.frames_drawn = 0
+        self.lines = _DebugLines(c)
+        if gui:
+            c.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 0)
+            c.configureDebugVisualizer(pybullet.COV_ENABLE_KEYBOARD_SHORTCUTS, 0)
+        self._flat_visuals(world_params, surfaces)
+        self.cars = [CarVisual(c, g, CAR_COLORS[i % len(CAR_COLORS)])
+                     for i, g in enumerate(self.geometries)]
+        self.grid = GroundGrid(c)
+        self.hud = _WindowHud(c, self.lines, self.geometries[0].rev_limit_rpm)
+        self.rig = CameraRig()
+        self._follow = 0
+        self.effects = (Effects(surfaces.names, surfaces.color_rgba,
+                                np.concatenate([g.width_m for g in self.geometries]))
+                        if effects else None)
+        self._skid_next = 0
+        self._skid_drawn = 0
+        self._make_lines()
+
+    def _make_lines(self):
+        """Every debug line the scene will use, made once, hidden."""
+        for i, g in enumerate(self.geometries):
+            W = g.n_wheels
+            rest = CarFrame(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]),
+                            g.mount_b[:, 2] - g.radius_m, np.zeros(W), np.zeros(W),
+                            np.ones((3, W)), np.ones(W, bool), np.zeros(W, np.int64),
+                            np.zeros(W), np.zeros(W), 0.0)
+            self._debug_lines(i, g, rest, car_points(g, rest), True)
+            self._debug_lines(i, g, rest, None, False)
+        self.hud.draw(np.zeros(3), [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], 1.0, 1.0,
+                      hudlib.HudState(0.0, 0.0, 0))
+        for key in [k for k in self.lines.ids if k[0] == "hud"]:
+            self.lines.hide(key)
+        for k in range(GUI_SKID_LINES):
+            self.lines.set(("skid", k), _NOWHERE, _NOWHERE, (0, 0, 0), 4.0)
+        for k in range(GUI_DUST_LINES):
+            self.lines.set(("dust", k), _NOWHERE, _NOWHERE, (0, 0, 0), 6.0)
+
+    def close(self):
+        self.viewer.close()
+
+    def _flat_visuals(self, world_params, surfaces):
+        """The ground and the patches as visual-only boxes, the patches
+        ``WINDOW_PATCH_TOP_M`` thick on the ground (see there)."""
+        c = self.client
+        for body in self.viewer.flat_bodies:
+            c.removeBody(body)
+        rgb = lambda name: list(surfaces.color_rgba[surfaces.id_of(name)])[:3]  # noqa: E731
+        g = world_params.ground
+        _visual_body(c, [(pybullet.GEOM_BOX, {"halfExtents": [g.size_m[0] / 2, g.size_m[1] / 2,
+                                                               0.5]},
+                          rgb(g.surface), [0, 0, 0], _IDENTITY_Q)],
+                     [g.center_m[0], g.center_m[1], -0.5])
+        h = WINDOW_PATCH_TOP_M / 2
+        for p in world_params.patches:
+            _visual_body(c, [(pybullet.GEOM_BOX, {"halfExtents": [p.size_m[0] / 2,
+                                                                   p.size_m[1] / 2, h]},
+                              rgb(p.surface), [0, 0, 0], _IDENTITY_Q)],
+                         [p.center_m[0], p.center_m[1], h],
+                         c.getQuaternionFromEuler([0.0, 0.0, p.yaw_rad]))
+
+    def draw(self, frames, views, follow: int, t_s: float) -> dict:
+        """One frame; returns the keys pressed in the window meanwhile
+        (pybullet's getKeyboardEvents: key -> state flags)."""
+        c = self.client
+        if follow != self._follow:
+            self._follow = follow
+            self.rig.reset()
+        mode = views[follow].camera
+        points = [car_points(g, f) for g, f in zip(self.geometries, frames)]
+        for i, (car, f, pts) in enumerate(zip(self.cars, frames, points)):
+            car.place(f, pts, wheels_visible=views[i].wheels_visible,
+                      cabin_visible=not (i == follow and mode == "cockpit"))
+        g, f = self.geometries[follow], frames[follow]
+        cam = self.rig.pose(mode, g, f, t_s, points[follow].R)
+        if mode != "free":
+            d = cam.eye - cam.target
+            dist = float(np.linalg.norm(d))
+            yaw = math.degrees(math.atan2(-d[1], -d[0])) - 90.0   # pybullet: yaw 0 looks +y
+            pitch = math.degrees(math.asin(max(-1.0, min(1.0, -d[2] / max(dist, 1e-9)))))
+            c.resetDebugVisualizerCamera(dist, yaw, pitch, cam.target.tolist())
+        camera = c.getDebugVisualizerCamera()
+        self.grid.center(float(f.position[0]), float(f.position[1]))
+        for i, (gi, fi, pts) in enumerate(zip(self.geometries, frames, points)):
+            self._debug_lines(i, gi, fi, pts, views[i].force_arrows)
+        if self.effects is not None:
+            self._effects(frames, points, t_s)
+        if camera[0] > 0:             # a window: the HUD in front of its camera
+            V = np.array(camera[2], dtype=float).reshape(4, 4).T
+            P = np.array(camera[3], dtype=float).reshape(4, 4).T
+            self.hud.draw(-V[:3, :3].T @ V[:3, 3], V[0, :3], V[1, :3], P[0, 0], P[1, 1],
+                          f.hud_state())
+        self.frames_drawn += 1
+        return self._render()
+
+    def _render(self) -> dict:
+        """One frame of the window: rendering is on only for it."""
+        if not self.gui:
+            return {}
+        c = self.client
+        c.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 1)
+        keys = c.getKeyboardEvents()
+        c.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 0)
+        return keys
+
+    def _debug_lines(self, i, g, f, pts, on):
+        lines = self.lines
+        keys = [(i, "ray", w) for w in range(g.n_wheels)] + \
+            [(i, part, w, comp) for w in range(g.n_wheels) for comp in range(3)
+             for part in ("arrow", "head+", "head-")]
+        if not on:
+            for key in keys:
+                lines.hide(key)
+            return
+        touching = np.asarray(f.contact, dtype=bool)
+        start, tip = arrow_segments(g, f, self.arrow_scale, pts)
+        for w in range(g.n_wheels):
+            lines.set((i, "ray", w), pts.mount[w], pts.contact[w],
+                      np.array(RAY_RGB if touching[w] else RAY_OFF_RGB) / 255.0, 1.5)
+            for comp in range(3):
+                a, b = start[comp, w], tip[comp, w]
+                rgb = np.array(ARROW_RGB[comp]) / 255.0
+                lines.set((i, "arrow", w, comp), a, b, rgb, 3.0)
+                d = b - a
+                n = float(np.linalg.norm(d))
+                side = np.cross(d, pts.R[:, 2] if comp < 2 else pts.R[:, 1])
+                sn = float(np.linalg.norm(side))
+                for s, part in ((1.0, "head+"), (-1.0, "head-")):
+                    head = (b - d / n * min(0.12, 0.4 * n) + side / sn * s * min(0.05, 0.2 * n)
+                            if n > 1e-6 and sn > 1e-9 else b)
+                    lines.set((i, part, w, comp), b, head, rgb, 3.0)
+
+    def _effects(self, frames, points, t_s):
+        e = self.effects
+        point = np.concatenate([p.contact for p in points])
+        forward = np.concatenate([p.axes[0] for p in points])
+        cat = lambda name: np.concatenate([np.asarray(getattr(f, name)) for f in frames])  # noqa
+        speed = np.concatenate([np.full(len(f.contact), f.speed_m_s) for f in frames])
+        e.update(t_s, point, forward, cat("contact"), cat("surface_id"), cat("slip_ratio"),
+                 cat("slip_lat"), speed)
+        a, b, width_m, rgb, _ = e.skid_marks()
+        new = min(e.segments_added - self._skid_drawn, len(a), GUI_SKID_LINES)
+        self._skid_drawn = e.segments_added
+        for k in range(len(a) - new, len(a)):       # a ring of lines, reused oldest first
+            self.lines.set(("skid", self._skid_next), a[k], b[k], rgb[k], 4.0)
+            self._skid_next = (self._skid_next + 1) % GUI_SKID_LINES
+        pos, radius, _, prgb, _ = e.dust()
+        pos, prgb = pos[-GUI_DUST_LINES:], prgb[-GUI_DUST_LINES:]
+        for k in range(GUI_DUST_LINES):
+            if k < len(pos):
+                self.lines.set(("dust", k), pos[k], pos[k] + [0.0, 0.0, 0.03], prgb[k], 6.0)
+            else:
+                self.lines.hide(("dust", k))
+
+
+def _window_main(conn, world_params, surfaces, vehicles, effects, arrow_scale_m_per_n):
+    """The window's process: build the scene, then draw every frame sent,
+    answering each with the keys pressed and the frame count."""
+    try:
+        scene = WindowScene(world_params, surfaces, vehicles, gui=True, effects=effects,
+                            arrow_scale_m_per_n=arrow_scale_m_per_n)
+    except Exception as exc:     # no display, no OpenGL: say so, and end
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", {}, 0))
+    try:
+        while True:
+            msg = conn.recv()
+            if msg[0] != "frame":
+                break
+            _, frames, views, follow, t_s = msg
+            keys = scene.draw(frames, [ViewOptions(*v) for v in views], follow, t_s)
+            conn.send(("ready", keys, scene.frames_drawn))
+    except pybullet.error as exc:      # the window was closed
+        conn.send(("error", f"the window closed ({exc})"))
+    except (EOFError, BrokenPipeError, KeyboardInterrupt):
+        pass
+    finally:
+        scene.close()
 
 
 class GuiView:
-    """Visuals in the live pybullet window of ``world`` (opened with gui).
+    """The live window of a run with ``gui``: the physics stays in its
+    DIRECT world and a :class:`WindowScene` in a process of its own mirrors
+    it.  pybullet's window executes a command only between two of its
+    frames, and with any other connection in the process every command
+    waits ~10 ms even with rendering off (measured here under Xvfb); a
+    physics tick of ~6 commands at 500 Hz on a window's client, or beside
+    one, could never keep real time.  The process gets one message per
+    frame.
+
+    :meth:`tick` is called once per physics tick and compares two floats
+    until a frame is due (``rate_hz`` of sim time); then, with
+    ``realtime``, it waits until wall time has caught up with sim time (a
+    run watched at the speed it would happen, and steerable by hand), and
+    sends the frame if the window has finished the last one (a slow window
+    drops frames instead of slowing the run).
 
     ``views`` (per car; default :class:`ViewOptions`) is read at every
     frame: the world node passes its own view state, which ``view_cmd``
     (``car-sim teleop``'s V/Tab/T) changes, and the window's keys change the
     same objects.  ``on_toggle_arrows(i)``, if given, is called for Tab
     instead of flipping ``views[i].force_arrows`` (so the world node also
-    switches its MarkerArray).  With ``realtime`` each frame waits until
-    wall time has caught up with sim time (a run watched at the speed it
-    would happen, and steerable by hand)."""
+    switches its MarkerArray).
 
-    def __init__(self, world: BulletWorld, vehicles, views=None, rate_hz: float = 30.0,
+    ``in_process`` draws into a :class:`WindowScene` on a DIRECT client in
+    this process instead (no window: for tests without a display)."""
+
+    def __init__(self, world_params, surfaces, vehicles, views=None, rate_hz: float = 30.0,
                  realtime: bool = True, on_toggle_arrows=None, effects: bool = True,
-                 arrow_scale_m_per_n: float = DEFAULT_ARROW_SCALE_M_PER_N):
-        self.world = world
-        c = self.client = world.client
-        self.geometries = [car_geometry(v) for v in vehicles]
+                 arrow_scale_m_per_n: float = DEFAULT_ARROW_SCALE_M_PER_N,
+                 in_process: bool = False, start_timeout_s: float = 60.0):
         self.views = views if views is not None else [ViewOptions() for _ in vehicles]
+        self.n = len(vehicles)
         self.period_s = 1.0 / rate_hz
         self.realtime = realtime
         self.on_toggle_arrows = on_toggle_arrows
-        self.arrow_scale = arrow_scale_m_per_n
         self.follow = 0
+        self.frames_sent = 0
         self.frames_drawn = 0
+        self.error = ""
         self._next_t = -math.inf
-        self._anchor = None            # (wall, sim) pair the pacing counts from
-        c.configureDebugVisualizer(pybullet.COV_ENABLE_KEYBOARD_SHORTCUTS, 0)
-        for body in world.bodies:      # the collision boxes: drawn by the visual bodies instead
-            c.changeVisualShape(body, -1, rgbaColor=[0.0, 0.0, 0.0, 0.0])
-        self.cars = [CarVisual(c, g, CAR_COLORS[i % len(CAR_COLORS)])
-                     for i, g in enumerate(self.geometries)]
-        self.grid = GroundGrid(c)
-        self.rig = CameraRig()
-        self.effects = (Effects(world.surfaces.names, world.surfaces.color_rgba,
-                                np.concatenate([g.width_m for g in self.geometries]))
-                        if effects else None)
-        self._lines: dict = {}         # key -> debug item id (replaced in place)
-        self._texts: dict = {}
-        self._skid_ids: list = []
-        self._skid_drawn = 0
+        self._anchor = None            # (wall, sim) the pacing counts from
+        self._busy = False
+        self.scene = None
+        self._proc = self._conn = None
+        if in_process:
+            self.scene = WindowScene(world_params, surfaces, vehicles, gui=False,
+                                     effects=effects, arrow_scale_m_per_n=arrow_scale_m_per_n)
+            return
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_window_main, daemon=True, name="car_sim-window",
+                                 args=(child, world_params, surfaces, list(vehicles), effects,
+                                       arrow_scale_m_per_n))
+        self._proc.start()
+        child.close()
+        if not self._conn.poll(start_timeout_s):
+            self.close()
+            raise RuntimeError(f"the pybullet window did not open within {start_timeout_s:g} s")
+        msg = self._conn.recv()
+        if msg[0] == "error":
+            self.close()
+            raise RuntimeError(f"the pybullet window could not open: {msg[1]}")
+
+    @property
+    def alive(self) -> bool:
+        return self.scene is not None or (self._proc is not None and self._proc.is_alive()
+                                          and not self.error)
 
     def tick(self, t_s: float, make_frames) -> bool:
         """Call once per physics tick with the sim time; ``make_frames()``
-        (one :class:`CarFrame` per car) is called only when a frame is due."""
+        (one :class:`CarFrame` per car) is called only when a frame goes out."""
         if t_s < self._next_t:
             return False
         self._next_t = t_s + self.period_s
         if self.realtime:
             self._pace(t_s)
-        self.draw(make_frames(), t_s)
-        return True
+        return self._send(make_frames, t_s)
 
     def _pace(self, t_s):
         now = time.monotonic()
@@ -867,11 +1237,35 @@ class GuiView:
         elif ahead < -0.5:             # the sim is slower than real time: do not rush later
             self._anchor = (now, t_s)
 
-    def handle_keys(self, events=None):
-        """Apply the window's key presses (``events``: pybullet's
-        getKeyboardEvents dict; read from the window when None)."""
-        if events is None:
-            events = self.client.getKeyboardEvents()
+    def _send(self, make_frames, t_s) -> bool:
+        views = [(v.camera, bool(v.force_arrows), bool(v.wheels_visible)) for v in self.views]
+        if self.scene is not None:
+            self.handle_keys(self.scene.draw(make_frames(), [ViewOptions(*v) for v in views],
+                                             self.follow, t_s))
+            self.frames_sent += 1
+            self.frames_drawn = self.scene.frames_drawn
+            return True
+        if not self.alive:
+            return False
+        try:
+            while self._conn.poll():
+                msg = self._conn.recv()
+                if msg[0] == "ready":
+                    self._busy = False
+                    self.handle_keys(msg[1])
+                    self.frames_drawn = msg[2]
+            if self._busy:
+                return False           # the window is still drawing: drop this frame
+            self._conn.send(("frame", make_frames(), views, self.follow, t_s))
+        except (EOFError, BrokenPipeError, ConnectionResetError, OSError) as exc:
+            self.error = f"the window closed ({type(exc).__name__})"
+            return False
+        self._busy = True
+        self.frames_sent += 1
+        return True
+
+    def handle_keys(self, events):
+        """Apply the window's key presses (pybullet's getKeyboardEvents dict)."""
         i = self.follow
         for key, state in events.items():
             if not state & pybullet.KEY_WAS_TRIGGERED:
@@ -886,126 +1280,26 @@ class GuiView:
                     v.force_arrows = not v.force_arrows
             elif key in KEY_WHEELS:
                 v.wheels_visible = not v.wheels_visible
-            elif ord("1") <= key <= ord("9") and key - ord("1") < len(self.cars):
+            elif ord("1") <= key <= ord("9") and key - ord("1") < self.n:
                 self.follow = key - ord("1")
-                self.rig.reset()
 
-    def draw(self, frames, t_s: float):
-        self.handle_keys()
-        c = self.client
-        mode = self.views[self.follow].camera
-        points = [car_points(g, f) for g, f in zip(self.geometries, frames)]
-        for i, (car, f, pts) in enumerate(zip(self.cars, frames, points)):
-            car.place(f, pts, wheels_visible=self.views[i].wheels_visible,
-                      cabin_visible=not (i == self.follow and mode == "cockpit"))
-        g, f = self.geometries[self.follow], frames[self.follow]
-        cam = self.rig.pose(mode, g, f, t_s, points[self.follow].R)
-        if mode != "free":
-            d = cam.eye - cam.target
-            dist = float(np.linalg.norm(d))
-            yaw = math.degrees(math.atan2(-d[1], -d[0])) - 90.0   # pybullet: yaw 0 looks +y
-            pitch = math.degrees(math.asin(max(-1.0, min(1.0, -d[2] / max(dist, 1e-9)))))
-            c.resetDebugVisualizerCamera(dist, yaw, pitch, cam.target.tolist())
-            self.grid.center(float(cam.target[0]), float(cam.target[1]))
-        else:
-            self.grid.center(float(f.position[0]), float(f.position[1]))
-        for i, (gi, fi, pts) in enumerate(zip(self.geometries, frames, points)):
-            self._debug_lines(i, gi, fi, pts, self.views[i].force_arrows)
-        if self.effects is not None:
-            self._effects(frames, points, t_s)
-        self._hud(f)
-        self.frames_drawn += 1
+    def close(self):
+        if self.scene is not None:
+            self.scene.close()
+            self.scene = None
+        if self._proc is not None:
+            try:
+                self._conn.send(("close",))
+            except (BrokenPipeError, OSError):
+                pass
+            self._proc.join(timeout=5.0)
+            if self._proc.is_alive():
+                self._proc.terminate()
+                self._proc.join(timeout=5.0)
+            self._conn.close()
+            self._proc = None
 
-    def _line(self, key, a, b, rgb, width=2.0):
-        old = self._lines.get(key, -1)
-        self._lines[key] = self.client.addUserDebugLine(
-            list(map(float, a)), list(map(float, b)), [x / 255.0 for x in rgb], width,
-            replaceItemUniqueId=old) if old >= 0 else self.client.addUserDebugLine(
-            list(map(float, a)), list(map(float, b)), [x / 255.0 for x in rgb], width)
 
-    def _remove(self, prefix):
-        for key in [k for k in self._lines if k[0] == prefix]:
-            if self._lines[key] >= 0:
-                self.client.removeUserDebugItem(self._lines[key])
-            del self._lines[key]
-
-    def _debug_lines(self, i, g, f, pts, on):
-        if not on:
-            self._remove(("car", i))
-            return
-        touching = np.asarray(f.contact, dtype=bool)
-        start, tip = arrow_segments(g, f, self.arrow_scale, pts)
-        for w in range(g.n_wheels):
-            self._line((("car", i), "ray", w), pts.mount[w], pts.contact[w],
-                       RAY_RGB if touching[w] else RAY_OFF_RGB, 1.5)
-            for comp in range(3):
-                a, b = start[comp, w], tip[comp, w]
-                self._line((("car", i), "arrow", w, comp), a, b, ARROW_RGB[comp], 3.0)
-                d = b - a
-                n = float(np.linalg.norm(d))
-                side = np.cross(d, pts.R[:, 2] if comp < 2 else pts.R[:, 1])
-                sn = float(np.linalg.norm(side))
-                for s in (1.0, -1.0):
-                    head = (b - d / n * min(0.12, 0.4 * n) + side / sn * s * min(0.05, 0.2 * n)
-                            if n > 1e-6 and sn > 1e-9 else b)
-                    self._line((("car", i), "head", w, comp, s), b, head, ARROW_RGB[comp], 3.0)
-
-    def _effects(self, frames, points, t_s):
-        e = self.effects
-        point = np.concatenate([p.contact for p in points])
-        forward = np.concatenate([p.axes[0] for p in points])
-        cat = lambda name: np.concatenate([np.asarray(getattr(f, name)) for f in frames])  # noqa
-        speed = np.concatenate([np.full(len(f.contact), f.speed_m_s) for f in frames])
-        e.update(t_s, point, forward, cat("contact"), cat("surface_id"), cat("slip_ratio"),
-                 cat("slip_lat"), speed)
-        c = self.client
-        a, b, width_m, rgb, _ = e.skid_marks()
-        new = min(e.segments_added - self._skid_drawn, len(a), GUI_MAX_SKID_LINES)
-        self._skid_drawn = e.segments_added
-        for k in range(len(a) - new, len(a)):
-            if len(self._skid_ids) >= GUI_MAX_SKID_LINES:
-                old = self._skid_ids.pop(0)
-                if old >= 0:
-                    c.removeUserDebugItem(old)
-            self._skid_ids.append(c.addUserDebugLine(a[k].tolist(), b[k].tolist(),
-                                                     rgb[k].tolist(), 4.0))
-        pos, _, _, prgb, _ = e.dust()
-        old = self._texts.get("dust", -1)
-        if len(pos):
-            kw = {"replaceItemUniqueId": old} if old >= 0 else {}
-            self._texts["dust"] = c.addUserDebugPoints(pos.tolist(), prgb.tolist(), 6.0, **kw)
-        elif old >= 0:
-            c.removeUserDebugItem(old)
-            self._texts["dust"] = -1
-
-    def _hud(self, f: CarFrame):
-        """Tachometer as a bar of characters, speed, gear and SHIFT, in
-        debug text kept in front of the window's camera (lower left)."""
-        c = self.client
-        cam = c.getDebugVisualizerCamera()
-        fwd, hor, ver = (np.array(v, dtype=float) for v in (cam[5], cam[6], cam[7]))
-        if not (np.linalg.norm(fwd) > 0 and np.linalg.norm(hor) > 0 and np.linalg.norm(ver) > 0):
-            return      # no window (DIRECT): nothing to draw on
-        fwd, hor, ver = (v / np.linalg.norm(v) for v in (fwd, hor, ver))
-        target, dist = np.array(cam[11], dtype=float), float(cam[10])
-        eye = target - fwd * dist
-        base = eye + fwd * 1.0 - hor * 0.36 - ver * 0.22
-        s = f.hud_state()
-        g = self.geometries[self.follow]
-        full = 1000.0 * math.ceil((g.rev_limit_rpm + 600.0) / 1000.0)
-        n = 20
-        lit = int(round(n * min(max(s.rpm / full, 0.0), 1.0))) if math.isfinite(s.rpm) else 0
-        bar = "|" * lit + "." * (n - lit)
-        shown = s.target_gear if s.shifting else s.gear
-        lines = [(f"{hudlib.gear_label(shown)}   {abs(s.speed_m_s) * 3.6:5.0f} km/h", (1, 1, 1)),
-                 (f"{s.rpm:5.0f} rpm [{bar}]" if math.isfinite(s.rpm) else "rpm ----",
-                  (1, 0.6, 0.1) if s.rpm >= g.rev_limit_rpm else (1, 1, 1)),
-                 ("SHIFT" if s.shifting else "", (1, 0.75, 0.1))]
-        for k, (text, rgb) in enumerate(lines):
-            old = self._texts.get(k, -1)
-            kw = {"replaceItemUniqueId": old} if old >= 0 else {}
-            self._texts[k] = c.addUserDebugText(text, (base - ver * 0.035 * k).tolist(), rgb,
-                                                1.2, **kw)
 
 
 def frames_from_sim(sim, wc, cs0, wheel_angle_rad, spin_rad, powertrain=None):
