@@ -856,7 +856,7 @@ class _WindowHud:
     from that corner, on a plane ``DEPTH_M`` ahead of the eye, and sent in
     world coordinates every frame (replacing a line costs microseconds)."""
 
-    DEPTH_M = 0.5                     # HUD plane in front of the eye
+    DEPTH_M = 0.05                    # HUD plane in front of the eye (before the bonnet)
     ANCHOR_NDC = (0.97, -0.95)        # bottom-right corner of the layout
 
     def __init__(self, client, lines: _DebugLines, rev_limit_rpm: float):
@@ -970,6 +970,8 @@ class WindowScene:
         if gui:
             c.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 0)
             c.configureDebugVisualizer(pybullet.COV_ENABLE_KEYBOARD_SHORTCUTS, 0)
+            # shadow maps stripe the flat body tops (acne); the cars have a shadow plate
+            c.configureDebugVisualizer(pybullet.COV_ENABLE_SHADOWS, 0)
         self._flat_visuals(world_params, surfaces)
         self.cars = [CarVisual(c, g, CAR_COLORS[i % len(CAR_COLORS)])
                      for i, g in enumerate(self.geometries)]
@@ -983,6 +985,8 @@ class WindowScene:
         self._skid_next = 0
         self._skid_drawn = 0
         self._make_lines()
+        if gui:
+            c.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 1)
 
     def _make_lines(self):
         """Every debug line the scene will use, made once, hidden."""
@@ -1040,35 +1044,34 @@ class WindowScene:
                       cabin_visible=not (i == follow and mode == "cockpit"))
         g, f = self.geometries[follow], frames[follow]
         cam = self.rig.pose(mode, g, f, t_s, points[follow].R)
+        camera = c.getDebugVisualizerCamera()
         if mode != "free":
             d = cam.eye - cam.target
             dist = float(np.linalg.norm(d))
             yaw = math.degrees(math.atan2(-d[1], -d[0])) - 90.0   # pybullet: yaw 0 looks +y
             pitch = math.degrees(math.asin(max(-1.0, min(1.0, -d[2] / max(dist, 1e-9)))))
             c.resetDebugVisualizerCamera(dist, yaw, pitch, cam.target.tolist())
-        camera = c.getDebugVisualizerCamera()
+            # the window's camera as just set (reading it back lags a frame)
+            fwd = -d / max(dist, 1e-9)
+            right = np.cross(fwd, [0.0, 0.0, 1.0])
+            right /= max(float(np.linalg.norm(right)), 1e-9)
+            eye, up = cam.eye, np.cross(right, fwd)
+        else:                          # the mouse moves it: as the window last drew it
+            V = np.array(camera[2], dtype=float).reshape(4, 4).T
+            eye, right, up = -V[:3, :3].T @ V[:3, 3], V[0, :3], V[1, :3]
         self.grid.center(float(f.position[0]), float(f.position[1]))
         for i, (gi, fi, pts) in enumerate(zip(self.geometries, frames, points)):
             self._debug_lines(i, gi, fi, pts, views[i].force_arrows)
         if self.effects is not None:
             self._effects(frames, points, t_s)
         if camera[0] > 0:             # a window: the HUD in front of its camera
-            V = np.array(camera[2], dtype=float).reshape(4, 4).T
             P = np.array(camera[3], dtype=float).reshape(4, 4).T
-            self.hud.draw(-V[:3, :3].T @ V[:3, 3], V[0, :3], V[1, :3], P[0, 0], P[1, 1],
-                          f.hud_state())
+            self.hud.draw(eye, right, up, P[0, 0], P[1, 1], f.hud_state())
         self.frames_drawn += 1
         return self._render()
 
     def _render(self) -> dict:
-        """One frame of the window: rendering is on only for it."""
-        if not self.gui:
-            return {}
-        c = self.client
-        c.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 1)
-        keys = c.getKeyboardEvents()
-        c.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 0)
-        return keys
+        return self.client.getKeyboardEvents() if self.gui else {}
 
     def _debug_lines(self, i, g, f, pts, on):
         lines = self.lines
