@@ -122,7 +122,13 @@ def _graph_config(args):
         if os.path.exists(args.record) and not args.overwrite:
             raise ConfigError("--record", "", args.record,
                               "a path that does not exist yet (or add --overwrite)")
+    rtf = args.real_time_factor
+    if rtf is None:
+        rtf = 0.0 if args.drive else 1.0   # a programme as fast as it goes; a driver in real time
+    if not (0.0 <= rtf <= 1000.0):
+        raise ConfigError("--real-time-factor", "", rtf, "a factor in [0, 1000] (0 = unpaced)")
     return GraphConfig(vehicles=args.vehicle or ["skyline_2000gtr"], world=args.world,
+                       world_params={"real_time_factor": float(rtf)},
                        rate_hz=args.rate_hz, duration_s=duration or 0.0,
                        drive=args.drive or "", record_dir=args.record or "",
                        record_overwrite=args.overwrite, gui=args.gui,
@@ -245,6 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record DIR")
     p.add_argument("--gui", action="store_true", help="show the pybullet window")
     p.add_argument("--rate-hz", type=float, default=500.0, help="physics and lockstep rate")
+    p.add_argument("--real-time-factor", type=float, default=None,
+                   help="pace the simulation at this multiple of real time; 0 = as fast as "
+                   "it goes (default: 1 for driving from teleop or topics, 0 with --drive)")
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID of the graph (default: the environment's, else 0)")
     p.add_argument("--network", action="store_true",

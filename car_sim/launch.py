@@ -375,7 +375,8 @@ def run_with_keyboard(args, cfg: GraphConfig) -> int:
 
     check_terminal(0)   # refused before anything starts when stdin is no terminal
     argv = [sys.executable, "-m", "car_sim.cli", "run", "--mode", args.mode,
-            "--world", cfg.world, "--rate-hz", repr(cfg.rate_hz)]
+            "--world", cfg.world, "--rate-hz", repr(cfg.rate_hz), "--real-time-factor",
+            repr(cfg.world_params.get("real_time_factor", 1.0))]
     for v in cfg.vehicles:
         argv += ["--vehicle", v]
     if cfg.drive:

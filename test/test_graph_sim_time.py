@@ -56,3 +56,19 @@ def test_wall_time_nodes_keep_wall_time():
         n.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_real_time_factor_paces_the_world():
+    """``real_time_factor`` 0.5: one simulated second may not take less than
+    two wall seconds (the graph alone runs faster than real time here, so
+    without pacing it would take about half a second)."""
+    from car_sim.launch import run_composed
+
+    cfg = GraphConfig(vehicles=["mx5_nd"], duration_s=1.0, drive="launch_brake_slalom",
+                      world_params={"real_time_factor": 0.5})
+    r = run_composed(cfg)
+    assert r["ticks"] == 500
+    # tick k goes out no earlier than k * dt / rtf after tick 0: the last of
+    # 500 ticks at 499 * 2 ms / 0.5
+    assert r["wall_s"] >= 499 * 0.002 / 0.5
+    assert r["failsafe_ticks"] == 0

@@ -122,6 +122,8 @@ PARAMETERS = {
     "recorder_lag_ticks": (2, "with recorders: publish tick k only once a recorder has "
                            "acknowledged /clock of tick k - this (0 = do not wait)", (0, 1000),
                            False),
+    "real_time_factor": (0.0, "pace the simulation at this multiple of real time (0 = as "
+                         "fast as the graph goes)", (0.0, 1000.0), True),
     "resend_s": (0.25, "wall time after which a tick's wheel_states go out again [s]",
                  (0.001, 3600.0), True),
     "duration_s": (0.0, "stop after this sim time (0 = run) [s]", (0.0, 1e9), False),
@@ -206,6 +208,10 @@ class WorldNode(Node):
         self._acked_tick = -1           # the last /clock a recorder acknowledged
         self._held = False              # a tick waiting for the recorder
         self._held_since = 0.0
+        self.real_time_factor = float(p["real_time_factor"])
+        self._rt_held = False           # a tick waiting for its wall-clock time
+        self._rt_origin = None          # (wall s, tick) the pacing counts from
+        self._rt_timer = None
         self.recorder_waits = 0
         self.discovery_timeout_s = float(p["discovery_timeout_s"])
         self.duration_s = float(p["duration_s"])
@@ -352,6 +358,10 @@ class WorldNode(Node):
                     self.get_parameter("force_arrows_rate_hz").value)
             elif prm.name == "answer_timeout_s":
                 self.timeout_s = float(prm.value)
+            elif prm.name == "real_time_factor":
+                self.real_time_factor = float(prm.value)
+                self._rt_origin = None
+                self._ensure_rt_timer()
             elif prm.name == "force_arrows":
                 self._set_force_arrows(bool(prm.value))
             elif prm.name == "force_arrow_scale_m_per_n":
@@ -424,6 +434,36 @@ class WorldNode(Node):
         if not self._started:
             self._started = True
             self._diag_wall = time.monotonic()
+            self._ensure_rt_timer()
+            self._publish_tick()
+
+    # -- real-time pacing ---------------------------------------------------------
+    def _ensure_rt_timer(self):
+        if self.real_time_factor > 0 and self._rt_timer is None and self._started:
+            period = max(5e-4, self.dt_ns * 1e-9 / self.real_time_factor)
+            self._rt_timer = self.create_timer(period, self._rt_release,
+                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _rt_due(self) -> bool:
+        """Whether the current tick's wall-clock time has come (pacing at
+        ``real_time_factor``; a graph slower than that runs as fast as it
+        can, and the pacing starts again from where it is)."""
+        rtf = self.real_time_factor
+        if rtf <= 0:
+            return True
+        now = time.monotonic()
+        if self._rt_origin is None:
+            self._rt_origin = (now, self.tick)
+        wall0, tick0 = self._rt_origin
+        due = wall0 + (self.tick - tick0) * self.dt_ns * 1e-9 / rtf
+        if now - due > 0.1:   # fell behind: do not race to catch up
+            self._rt_origin = (now, self.tick)
+            return True
+        return now >= due
+
+    def _rt_release(self):
+        if self._rt_held and self._rt_due():
+            self._rt_held = False
             self._publish_tick()
 
     # the answer boxes in the order of the chain, with the node that fills each
@@ -462,8 +502,8 @@ class WorldNode(Node):
         return not (self._failsafe[i] and self._silent[i])
 
     def _maybe_step(self):
-        if self._held:
-            return   # this tick is not out yet (waiting for the recorder)
+        if self._held or self._rt_held:
+            return   # this tick is not out yet (waiting for the recorder or the clock)
         if not all(self._ready(i) for i in range(self.n) if self._waited_for(i)):
             return
         if any(self._failsafe):
@@ -487,6 +527,9 @@ class WorldNode(Node):
         self._acked_tick = max(self._acked_tick, ns // self.dt_ns)
         if self._held and self._acked_tick >= self.tick - self.recorder_lag_ticks:
             self._held = False
+            if not self._rt_due():
+                self._rt_held = True
+                return
             self._publish_tick()
 
     def _publish_when_recorded(self):
@@ -498,10 +541,13 @@ class WorldNode(Node):
                 self.recorder_waits += 1
             self._held, self._held_since = True, time.monotonic()
             return
+        if not self._rt_due():
+            self._rt_held = True     # the pacing timer publishes it
+            return
         self._publish_tick()
 
     def _watchdog(self):
-        if not self._started or self.done:
+        if not self._started or self.done or self._rt_held:
             return
         if self._held:
             if time.monotonic() - self._held_since >= self.timeout_s:
