@@ -147,7 +147,8 @@ class CarReplay:
         self.vehicle = vehicle
         self.geometry = car_geometry(vehicle)
         self.surfaces = surfaces
-        self.wheel_names = [f"{a.name}_{side}" for a in vehicle.axles for side in ("left", "right")]
+        self.wheel_names = [f"{a.name}_{side}" for a in vehicle.axles
+                            for side in ("left", "right")]
         self._spin = np.zeros(len(self.wheel_names))
         self._spin_t = None
 
@@ -349,7 +350,8 @@ def render_bag(bag, out, fps: float = 30.0, width: int = 640, height: int = 480,
     sink = FrameSink(out, fps, overwrite)
     renderer = SceneRenderer(load_world(world), table, [r.vehicle for r in replays], width,
                              height, effects=effects,
-                             arrow_scale_m_per_n=arrow_scale_m_per_n or DEFAULT_ARROW_SCALE_M_PER_N)
+                             arrow_scale_m_per_n=(arrow_scale_m_per_n
+                                                  or DEFAULT_ARROW_SCALE_M_PER_N))
     follow_i = cars.namespaces.index(follow.strip("/")) if follow is not None else 0
     views = [ViewOptions(camera=camera, force_arrows=arrows, wheels_visible=wheels)
              for _ in replays]

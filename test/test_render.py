@@ -18,7 +18,7 @@ import pytest
 from car_sim.config import load_surfaces, load_vehicle
 from car_sim.model.surface import SurfaceTable
 from car_sim.sim.offline import load_world
-from car_sim.world.hud import Hud, HudState
+from car_sim.world.hud import Hud
 from car_sim.world.overlays import Effects, force_arrow_ends
 from car_sim.world.visuals import (CarFrame, CameraPose, SceneRenderer, ViewOptions,
                                    car_geometry)
@@ -326,3 +326,42 @@ def test_cli_render_and_snapshot(bag, tmp_path):
         p = subprocess.run([sys.executable, "-m", "car_sim.cli"] + argv, capture_output=True,
                            text=True, timeout=120)
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, (argv, p.stderr)
+
+
+def test_world_publishes_effect_markers_only_while_switched_on():
+    """Wheelspin on gravel: with the world's ``effects`` on, dust and skid
+    marks go out on effect_markers in odom; with it off (the default),
+    nothing."""
+    from rclpy.node import Node
+    from visualization_msgs.msg import MarkerArray
+
+    from car_sim.launch import GraphConfig, run_composed
+    from car_sim.nodes import common
+
+    def run(effects):
+        got = []
+
+        def probe(context):
+            node = Node("effects_probe", context=context)
+            node.create_subscription(MarkerArray, "/effect_markers", got.append,
+                                     common.TELEMETRY_QOS)
+            return [node]
+
+        cfg = GraphConfig(vehicles=["skyline_2000gtr"], duration_s=2.0, spawns=["lane_gravel"],
+                          drive="launch_brake_slalom",
+                          world_params={"effects": True} if effects else {})
+        run_composed(cfg, extra_nodes=probe)
+        return got
+
+    assert run(False) == []
+    got = run(True)
+    assert len(got) >= 30                       # 20 Hz of sim time over 2 s, less start-up
+    last = got[-1]
+    dust = [m for m in last.markers if m.ns == "dust"]
+    skid = [m for m in last.markers if m.ns == "skid"]
+    assert dust and dust[0].header.frame_id == "odom" and len(dust[0].points) > 0
+    assert skid and len(skid[0].points) >= 2 and skid[0].scale.x == pytest.approx(0.165)
+    # the marks lie on the gravel lane, behind the car's start (x from 8 m on)
+    xs = [p.x for p in skid[0].points]
+    ys = [p.y for p in skid[0].points]
+    assert min(xs) >= 6.0 and all(124.0 < y < 136.0 for y in ys)

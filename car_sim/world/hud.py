@@ -284,7 +284,8 @@ class Hud:
         s = self.scale
         cx, cy = x0 + self.center[0], y0 + self.center[1]
         a = self.needle_angle_rad(state.rpm if math.isfinite(state.rpm) else 0.0)
-        tip = (cx + math.cos(a) * (self.radius - 6.0 * s), cy - math.sin(a) * (self.radius - 6.0 * s))
+        reach = self.radius - 6.0 * s
+        tip = (cx + math.cos(a) * reach, cy - math.sin(a) * reach)
         tail = (cx - math.cos(a) * 10.0 * s, cy + math.sin(a) * 10.0 * s)
         draw_line(img, tail, tip, NEEDLE, max(2.0, 3.0 * s))
         draw_disc(img, (cx, cy), 6.0 * s, NEEDLE)

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bullet import PATCH_RAISE_M, BulletWorld, quat_to_matrix
+from .bullet import BulletWorld, quat_to_matrix
 import pybullet  # noqa: E402  (after bullet.py, which silences its banner)
 
 from . import hud as hudlib
@@ -343,9 +343,10 @@ class CarVisual:
     cabin, a shadow plate under the car, one body per wheel (tyre and a
     light cross on the rim, so the spin shows)."""
 
-    def __init__(self, client, g: CarGeometry, color):
+    def __init__(self, client, g: CarGeometry, color, shadow_lift_m: float = 0.004):
         self.client = client
         self.geometry = g
+        self.shadow_lift_m = shadow_lift_m
         box = pybullet.GEOM_BOX
         parts = body_parts(g)
         self.body = _Part(client, _visual_shape(client, [
@@ -380,7 +381,7 @@ class CarVisual:
         # the shadow lies on the ground under the wheels, turned with the body
         touching = np.asarray(f.contact, dtype=bool)
         ground_z = float(pts.contact[touching, 2].mean()) if touching.any() else pos[2]
-        self.shadow.place([pos[0], pos[1], ground_z + 0.004], quat)
+        self.shadow.place([pos[0], pos[1], ground_z + self.shadow_lift_m], quat)
         for part, centre, q in zip(self.wheels, pts.center, matrix_to_quat(pts.wheel_R)):
             part.place(centre.tolist(), q.tolist(), wheels_visible)
 
@@ -477,7 +478,8 @@ class FlatGround:
         d = self._dirs @ Rv.astype(np.float32)    # view-space rays -> world (rows)
         dz = d[:, :, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(dz < -1e-6, -eye[2] / dz, np.float32(np.inf))   # view depth (d_view z = -1)
+            # distance along the view axis (the rays' view-space z is -1)
+            t = np.where(dz < -1e-6, -eye[2] / dz, np.float32(np.inf))
         if eye[2] <= 0.0:
             t[:] = np.inf
         hit = np.isfinite(t)
@@ -543,7 +545,8 @@ class CameraRig:
         if self._yaw is None or self._t is None or t_s < self._t:
             self._yaw = yaw
         else:
-            self._yaw = _wrap(self._yaw + _wrap(yaw - self._yaw) * (1.0 - math.exp(-dt / self.lag_s)))
+            k = 1.0 - math.exp(-dt / self.lag_s)
+            self._yaw = _wrap(self._yaw + _wrap(yaw - self._yaw) * k)
         self._t = t_s
         up = np.array([0.0, 0.0, 1.0])
         if mode == "cockpit":
@@ -919,7 +922,8 @@ class _WindowHud:
                        c + r * np.array([math.cos(a1), math.sin(a1)]),
                        (0.85, 0.2, 0.15) if red else (0.9, 0.9, 0.9), 3.0)
         for k in range(int(self.full_rpm // 1000) + 1):
-            a = math.radians(hudlib.ARC_START_DEG - hudlib.ARC_SWEEP_DEG * k * 1000 / self.full_rpm)
+            a = math.radians(hudlib.ARC_START_DEG
+                             - hudlib.ARC_SWEEP_DEG * k * 1000 / self.full_rpm)
             u = np.array([math.cos(a), math.sin(a)])
             self._line(("tick", k), c + u * 0.8 * r, c + u * r, (0.9, 0.9, 0.9), 2.0)
         rpm = s.rpm if math.isfinite(s.rpm) else 0.0
@@ -973,7 +977,8 @@ class WindowScene:
             # shadow maps stripe the flat body tops (acne); the cars have a shadow plate
             c.configureDebugVisualizer(pybullet.COV_ENABLE_SHADOWS, 0)
         self._flat_visuals(world_params, surfaces)
-        self.cars = [CarVisual(c, g, CAR_COLORS[i % len(CAR_COLORS)])
+        self.cars = [CarVisual(c, g, CAR_COLORS[i % len(CAR_COLORS)],
+                               shadow_lift_m=WINDOW_PATCH_TOP_M + 0.004)
                      for i, g in enumerate(self.geometries)]
         self.grid = GroundGrid(c)
         self.hud = _WindowHud(c, self.lines, self.geometries[0].rev_limit_rpm)
@@ -1225,7 +1230,9 @@ class GuiView:
         (one :class:`CarFrame` per car) is called only when a frame goes out."""
         if t_s < self._next_t:
             return False
-        self._next_t = t_s + self.period_s
+        # on a fixed schedule of sim time (not from this tick: no drift)
+        late = t_s - self._next_t > self.period_s
+        self._next_t = t_s + self.period_s if late else self._next_t + self.period_s
         if self.realtime:
             self._pace(t_s)
         return self._send(make_frames, t_s)
@@ -1268,11 +1275,12 @@ class GuiView:
         return True
 
     def handle_keys(self, events):
-        """Apply the window's key presses (pybullet's getKeyboardEvents dict)."""
-        i = self.follow
+        """Apply the window's key presses (pybullet's getKeyboardEvents dict,
+        in its order) to the car the camera follows."""
         for key, state in events.items():
             if not state & pybullet.KEY_WAS_TRIGGERED:
                 continue
+            i = self.follow
             v = self.views[i]
             if key in KEY_CAMERA:
                 v.camera = CAMERA_MODES[(CAMERA_MODES.index(v.camera) + 1) % len(CAMERA_MODES)]
