@@ -97,10 +97,16 @@ def recorder_command(cfg: GraphConfig):
             + (["--overwrite"] if cfg.record_overwrite else []))
 
 
+# A composed run's recorder takes what waits in its subscriptions every this
+# many ticks (they hold it meanwhile: KEEP_ALL); fewer polls, fewer empty
+# takes.
+RECORDER_POLL_TICKS = 4
+
+
 def _recorder(cfg: GraphConfig, context):
     from .record import RecorderNode
     return RecorderNode(context=context, output_dir=cfg.record_dir,
-                        overwrite=cfg.record_overwrite)
+                        overwrite=cfg.record_overwrite, batched=True)
 
 
 def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_nodes=None,
@@ -113,9 +119,11 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
     ``extra_nodes(context) -> list[Node]`` adds nodes of the caller (a test
     probe, a publisher of commands) to the same executor; they are spun
     from before the first tick and destroyed at the end.  With
-    ``record_dir`` a recorder node joins the executor (first, so that it
-    sees every topic appear; the world starts once it is subscribed to
-    all of them) and its bag is finalised at the end, however the run ends.
+    ``record_dir`` a recorder node is made first (so that it sees every
+    topic appear; the world starts once it is subscribed to all of them);
+    it is not on the executor but takes each tick's messages in one batch
+    (no dispatch per message), and its bag is finalised at the end, however
+    the run ends.
     (A recorder in a process of its own, acknowledging each /clock, was
     measured slower here: the world then waits on a second process's
     round trip every tick, and that process's rclpy dispatch per message
@@ -138,8 +146,9 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
     executor = None
     try:
         if cfg.record_dir:
-            recorder = _recorder(cfg, context)   # first: it must see every topic appear
-            nodes.append(recorder)
+            # first: it must see every topic appear.  Batched: not on the
+            # executor; the loop below has it take each tick's messages at once
+            recorder = _recorder(cfg, context)
         world, graph = build_graph(cfg, context, recorders=0)
         nodes += graph
         if extra_nodes is not None:
@@ -159,8 +168,12 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
         wall0 = time.monotonic()
         if not stop:
             world.start()
+        polled = -1
         while not world.done and context.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
+            if recorder is not None and world.tick - polled >= RECORDER_POLL_TICKS:
+                polled = world.tick
+                recorder.poll()
             if on_tick is not None:
                 on_tick(world)
         wall = time.monotonic() - wall0
@@ -171,6 +184,7 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
                 t_end = time.monotonic() + 0.5
                 while time.monotonic() < t_end and not recorder.caught_up():
                     executor.spin_once(timeout_sec=0.02)
+                recorder.caught_up()
             bag = recorder.close()   # its summary: path, counts, error
         return {"trace": world.trace, "wall_s": wall, "ticks": world.tick,
                 "telemetry": world.sim.telemetry, "interrupted": not world.done,
@@ -183,6 +197,8 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
             executor.shutdown()
         for n in nodes:
             n.destroy_node()
+        if recorder is not None:
+            recorder.destroy_node()
         rclpy.try_shutdown(context=context)
         stop.restore()
 

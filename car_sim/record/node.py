@@ -51,7 +51,7 @@ CLOCK_TOPIC = "/clock"
 ACK_TOPIC = "/_recorder/clock_ack"
 ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                      reliability=ReliabilityPolicy.RELIABLE)
-_PLAIN, _STAMPED, _CLOCK = 0, 1, 2
+_PLAIN, _STAMPED, _CLOCK, _SEQ_STAMPED = 0, 1, 2, 3
 _STAMP_FIRST_FIELDS = ("std_msgs/Header", "builtin_interfaces/Time")
 
 
@@ -73,6 +73,36 @@ def stamp_ns(data: bytes) -> int | None:
         return None
     sec, nsec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
     return sec * 1_000_000_000 + nsec
+
+
+def seq_stamp_ns(data: bytes) -> int | None:
+    """The stamp of the first element of a CDR message whose first field is
+    a sequence of stamped messages (tf2_msgs/TFMessage, MarkerArray): the
+    uint32 length after the encapsulation header, then the element's Header;
+    None for an empty sequence."""
+    if len(data) < 16:
+        return None
+    little = data[1] & 1
+    (n,) = struct.unpack_from("<I" if little else ">I", data, 4)
+    if n == 0:
+        return None
+    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 8)
+    return sec * 1_000_000_000 + nsec
+
+
+def _first_field_kind(cls) -> int:
+    first = next(iter(cls.get_fields_and_field_types().values()), "")
+    if first in _STAMP_FIRST_FIELDS:
+        return _STAMPED
+    if first.startswith("sequence<") and first.endswith(">") and "," not in first:
+        inner = first[len("sequence<"):-1]
+        if "/" in inner:
+            pkg, name = inner.split("/", 1)
+            elem = message_class(f"{pkg}/msg/{name}")
+            if elem is not None and next(iter(elem.get_fields_and_field_types().values()),
+                                         "") in _STAMP_FIRST_FIELDS:
+                return _SEQ_STAMPED
+    return _PLAIN
 
 
 def _policy_name(policy) -> str:
@@ -125,7 +155,7 @@ class RecorderNode(Node):
                  chunk_size: int = bagwriter.DEFAULT_CHUNK_SIZE, flush_period_s: float = 1.0,
                  discovery_period_s: float = 0.5, clock: str = "sim",
                  include_hidden: bool = False, node_name: str = "recorder",
-                 ack_clock: bool = False, **kwargs):
+                 ack_clock: bool = False, batched: bool = False, **kwargs):
         if clock not in ("sim", "wall"):
             raise ConfigError("recorder", "clock", clock, "sim or wall")
         try:
@@ -163,6 +193,17 @@ class RecorderNode(Node):
         # little more than one subscriber per topic
         self._ack = (self.create_publisher(ClockMsg, ACK_TOPIC, ACK_QOS) if ack_clock
                      else None)
+        # ``batched``: the node is not spun by an executor; its owner calls
+        # :meth:`poll` (once a tick, say), which takes everything waiting in
+        # the subscriptions at once -- no executor dispatch per message, the
+        # cost of recording in a composed graph.  Messages then arrive topic by
+        # topic, not in publish order, so a stamped message is logged at its
+        # own stamp (the sim time of its tick) rather than at the latest /clock
+        self.batched = batched
+        self._last_log = {}
+        self._discovery_period_s = discovery_period_s
+        self._flush_period_s = flush_period_s
+        self._last_discovery = self._last_flush = time.monotonic()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.discover()
         self.create_timer(discovery_period_s, self.discover, clock=steady)
@@ -204,8 +245,7 @@ class RecorderNode(Node):
         if name == CLOCK_TOPIC and msg_type == "rosgraph_msgs/msg/Clock":
             kind = _CLOCK
         else:
-            first = next(iter(cls.get_fields_and_field_types().values()), "")
-            kind = _STAMPED if first in _STAMP_FIRST_FIELDS else _PLAIN
+            kind = _first_field_kind(cls)
         if record:
             try:
                 self.writer.add_topic(name, msg_type, [offered_qos(i.qos_profile) for i in infos],
@@ -244,7 +284,16 @@ class RecorderNode(Node):
             log_ns = self._clock_ns
         if topic not in self._recorded:
             return
-        pub_ns = stamp_ns(data) if kind != _PLAIN else None
+        pub_ns = (stamp_ns(data) if kind == _STAMPED else
+                  seq_stamp_ns(data) if kind == _SEQ_STAMPED else None)
+        if self.batched:
+            if pub_ns is not None and 0 <= pub_ns <= self._clock_ns:
+                log_ns = pub_ns
+            # never before the message taken before it on its topic (a stamp
+            # from another clock, say a wall-time parameter event, falls back
+            # to the latest /clock)
+            log_ns = max(log_ns, self._last_log.get(topic, 0))
+            self._last_log[topic] = log_ns
         try:
             self.writer.write(topic, data, log_ns, log_ns if pub_ns is None else pub_ns)
         except OSError as exc:
@@ -303,12 +352,26 @@ class RecorderNode(Node):
         return self._drain() == 0
 
     # -- end ---------------------------------------------------------------------
+    def poll(self):
+        """Batched recording (``batched``): take and write everything
+        waiting now, and discover new topics and flush when those are due."""
+        now = time.monotonic()
+        if now - self._last_discovery >= self._discovery_period_s:
+            self._last_discovery = now
+            self.discover()
+        self._drain()
+        if now - self._last_flush >= self._flush_period_s:
+            self._last_flush = now
+            self._flush()
+
     def _drain(self) -> int:
         """Write what the subscriptions hold but the executor has not
         dispatched yet (the graph may stop right after the last publish);
-        returns how many messages that was."""
+        returns how many messages that was.  /clock first: the times of the
+        rest are not before it."""
         taken_count = 0
-        for topic, sub in list(self._subs.items()):
+        subs = sorted(self._subs.items(), key=lambda item: item[0] != CLOCK_TOPIC)
+        for topic, sub in subs:
             while not self._closed and not self.error:
                 try:
                     with sub.handle:
