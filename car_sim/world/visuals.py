@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.schema import ConfigError
 from .bullet import BulletWorld, quat_to_matrix
 import pybullet  # noqa: E402  (after bullet.py, which silences its banner)
 
@@ -1204,7 +1205,11 @@ class GuiView:
                                      effects=effects, arrow_scale_m_per_n=arrow_scale_m_per_n)
             return
         import multiprocessing
+        import os
 
+        if not os.environ.get("DISPLAY"):
+            raise ConfigError("gui", "DISPLAY", "", "an X display for the pybullet window "
+                              "(a desktop session, or xvfb-run)")
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_window_main, daemon=True, name="car_sim-window",
@@ -1212,13 +1217,16 @@ class GuiView:
                                        arrow_scale_m_per_n))
         self._proc.start()
         child.close()
-        if not self._conn.poll(start_timeout_s):
-            self.close()
-            raise RuntimeError(f"the pybullet window did not open within {start_timeout_s:g} s")
-        msg = self._conn.recv()
+        try:
+            if not self._conn.poll(start_timeout_s):
+                raise EOFError(f"no answer within {start_timeout_s:g} s")
+            msg = self._conn.recv()
+        except EOFError as exc:        # the window's process died (pybullet exits on its own)
+            msg = ("error", str(exc) or "its process ended")
         if msg[0] == "error":
             self.close()
-            raise RuntimeError(f"the pybullet window could not open: {msg[1]}")
+            raise ConfigError("gui", "window", os.environ.get("DISPLAY"),
+                              f"a display pybullet can open a window on ({msg[1]})")
 
     @property
     def alive(self) -> bool:
@@ -1264,6 +1272,9 @@ class GuiView:
                     self._busy = False
                     self.handle_keys(msg[1])
                     self.frames_drawn = msg[2]
+                elif msg[0] == "error":
+                    self.error = msg[1]
+                    return False
             if self._busy:
                 return False           # the window is still drawing: drop this frame
             self._conn.send(("frame", make_frames(), views, self.follow, t_s))
