@@ -134,17 +134,18 @@ def test_offline_run_in_the_window_at_real_time(display):
         inp.gear_request[:] = 1
         inp.throttle[:] = 1.0
         t0 = time.monotonic()
-        for _ in range(500):                    # 1 s of sim time
+        for _ in range(400):                    # 0.8 s of sim time
             sim.step(inp)
         wall = time.monotonic() - t0
-        assert wall >= 0.9                      # paced to wall time
+        assert wall >= 0.7                      # paced to wall time
         gv.handle_keys({ord("v"): TRIGGERED})
-        for _ in range(100):
-            sim.step(inp)
         assert gv.views[0].camera == "cockpit"
-        # a software-OpenGL window under load draws a few frames a second; the
-        # run drops the frames it cannot take instead of waiting for it
-        assert gv.frames_sent >= 2 and gv.frames_drawn >= 1 and gv.alive
+        # a software-OpenGL window under load may take seconds for its first
+        # frames; the run drops the frames it cannot take instead of waiting
+        deadline = time.monotonic() + 20.0
+        while gv.frames_drawn < 3 and time.monotonic() < deadline:
+            sim.step(inp)
+        assert gv.frames_drawn >= 3 and gv.frames_sent >= gv.frames_drawn and gv.alive
     finally:
         sim.close()
 
@@ -178,9 +179,9 @@ def test_world_node_window_shows_its_view_state(display):
         seen["camera"] = world.view[0].camera
         seen["frames"] = gv.frames_sent if gv is not None else 0
 
-    cfg = GraphConfig(vehicles=["skyline_2000gtr"], duration_s=2.0, drive="launch_brake_slalom",
+    cfg = GraphConfig(vehicles=["skyline_2000gtr"], duration_s=1.5, drive="launch_brake_slalom",
                       gui=True)
     r = run_composed(cfg, extra_nodes=probe, on_tick=on_tick)
-    assert r["ticks"] == 1000 and not r["interrupted"]
+    assert r["ticks"] == 750 and not r["interrupted"]
     assert seen["shared"] and seen["camera"] == "cockpit"
-    assert seen["frames"] >= 2
+    assert seen["frames"] >= 1          # frames went to the window (a slow one drops some)

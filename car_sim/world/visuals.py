@@ -1129,12 +1129,19 @@ class WindowScene:
                 self.lines.hide(("dust", k))
 
 
-def _window_main(conn, world_params, surfaces, vehicles, effects, arrow_scale_m_per_n):
-    """The window's process: build the scene, then draw every frame sent,
-    answering each with the keys pressed and the frame count."""
+def window_process(fd: int):
+    """The window's process (``python -c``, see :class:`GuiView`): read the
+    scene's description from the socket ``fd``, build it, then draw every
+    frame sent, answering each with the keys pressed and the frame count."""
+    from multiprocessing.connection import Connection
+
+    conn = Connection(fd)
     try:
+        world_params, surfaces, vehicles, effects, arrow_scale_m_per_n = conn.recv()
         scene = WindowScene(world_params, surfaces, vehicles, gui=True, effects=effects,
                             arrow_scale_m_per_n=arrow_scale_m_per_n)
+    except (EOFError, KeyboardInterrupt):
+        return
     except Exception as exc:     # no display, no OpenGL: say so, and end
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
@@ -1149,8 +1156,8 @@ def _window_main(conn, world_params, surfaces, vehicles, effects, arrow_scale_m_
             conn.send(("ready", keys, scene.frames_drawn))
     except pybullet.error as exc:      # the window was closed
         conn.send(("error", f"the window closed ({exc})"))
-    except (EOFError, BrokenPipeError, KeyboardInterrupt):
-        pass
+    except (EOFError, OSError, KeyboardInterrupt):
+        pass                           # the run ended (or died): so does the window
     finally:
         scene.close()
 
@@ -1204,24 +1211,32 @@ class GuiView:
             self.scene = WindowScene(world_params, surfaces, vehicles, gui=False,
                                      effects=effects, arrow_scale_m_per_n=arrow_scale_m_per_n)
             return
-        import multiprocessing
         import os
+        import socket
+        import subprocess
+        import sys
+        from multiprocessing.connection import Connection
 
         if not os.environ.get("DISPLAY"):
             raise ConfigError("gui", "DISPLAY", "", "an X display for the pybullet window "
                               "(a desktop session, or xvfb-run)")
-        ctx = multiprocessing.get_context("spawn")
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_window_main, daemon=True, name="car_sim-window",
-                                 args=(child, world_params, surfaces, list(vehicles), effects,
-                                       arrow_scale_m_per_n))
-        self._proc.start()
-        child.close()
+        # A child of its own (python -c): multiprocessing's spawn would re-run
+        # the parent's main script, which a run from stdin or a REPL does not
+        # have.  pybullet's window chatters on stdout: not on the run's.
+        mine, theirs = socket.socketpair()
+        self._proc = subprocess.Popen(
+            [sys.executable, "-c", "import sys; from car_sim.world.visuals import "
+             "window_process; window_process(int(sys.argv[1]))", str(theirs.fileno())],
+            pass_fds=(theirs.fileno(),), stdout=subprocess.DEVNULL)
+        theirs.close()
+        self._conn = Connection(mine.detach())
         try:
+            self._conn.send((world_params, surfaces, list(vehicles), effects,
+                             arrow_scale_m_per_n))
             if not self._conn.poll(start_timeout_s):
                 raise EOFError(f"no answer within {start_timeout_s:g} s")
             msg = self._conn.recv()
-        except EOFError as exc:        # the window's process died (pybullet exits on its own)
+        except (EOFError, OSError) as exc:   # the window's process died (pybullet exits)
             msg = ("error", str(exc) or "its process ended")
         if msg[0] == "error":
             self.close()
@@ -1230,7 +1245,7 @@ class GuiView:
 
     @property
     def alive(self) -> bool:
-        return self.scene is not None or (self._proc is not None and self._proc.is_alive()
+        return self.scene is not None or (self._proc is not None and self._proc.poll() is None
                                           and not self.error)
 
     def tick(self, t_s: float, make_frames) -> bool:
@@ -1278,7 +1293,7 @@ class GuiView:
             if self._busy:
                 return False           # the window is still drawing: drop this frame
             self._conn.send(("frame", make_frames(), views, self.follow, t_s))
-        except (EOFError, BrokenPipeError, ConnectionResetError, OSError) as exc:
+        except (EOFError, OSError) as exc:
             self.error = f"the window closed ({type(exc).__name__})"
             return False
         self._busy = True
@@ -1310,14 +1325,21 @@ class GuiView:
             self.scene.close()
             self.scene = None
         if self._proc is not None:
+            import subprocess
+
             try:
                 self._conn.send(("close",))
-            except (BrokenPipeError, OSError):
+            except OSError:
                 pass
-            self._proc.join(timeout=5.0)
-            if self._proc.is_alive():
+            try:
+                self._proc.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:  # pybullet's window can hang on disconnect
                 self._proc.terminate()
-                self._proc.join(timeout=5.0)
+                try:
+                    self._proc.wait(timeout=5.0)
+                except subprocess.TimeoutExpired:
+                    self._proc.kill()
+                    self._proc.wait()
             self._conn.close()
             self._proc = None
 
