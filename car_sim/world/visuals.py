@@ -186,6 +186,22 @@ def body_parts(g: CarGeometry):
     return parts
 
 
+def update_effects(effects, frames, points, t_s):
+    """Advance ``effects`` (:class:`car_sim.world.overlays.Effects`) by one
+    drawn frame: every wheel of every car, its contact point and heading
+    (from ``points``) and its contact, surface, slips and car speed (from
+    ``frames``)."""
+    point = np.concatenate([p.contact for p in points])
+    forward = np.concatenate([p.axes[0] for p in points])
+
+    def cat(name):
+        return np.concatenate([np.asarray(getattr(f, name)) for f in frames])
+
+    speed = np.concatenate([np.full(len(f.contact), f.speed_m_s) for f in frames])
+    effects.update(t_s, point, forward, cat("contact"), cat("surface_id"), cat("slip_ratio"),
+                   cat("slip_lat"), speed)
+
+
 @dataclass
 class CarFrame:
     """One car as one frame shows it.  Arrays are per wheel (axle order,
@@ -747,13 +763,7 @@ class SceneRenderer:
                                       10.0 * s)
 
     def _effects(self, img, depth, frames, points, t_s):
-        e = self.effects
-        point = np.concatenate([p.contact for p in points])
-        forward = np.concatenate([p.axes[0] for p in points])
-        cat = lambda name: np.concatenate([np.asarray(getattr(f, name)) for f in frames])  # noqa
-        speed = np.concatenate([np.full(len(f.contact), f.speed_m_s) for f in frames])
-        e.update(t_s, point, forward, cat("contact"), cat("surface_id"), cat("slip_ratio"),
-                 cat("slip_lat"), speed)
+        update_effects(self.effects, frames, points, t_s)
         self._skid(img, depth)
         self._dust(img, depth)
 
@@ -1108,12 +1118,7 @@ class WindowScene:
 
     def _effects(self, frames, points, t_s):
         e = self.effects
-        point = np.concatenate([p.contact for p in points])
-        forward = np.concatenate([p.axes[0] for p in points])
-        cat = lambda name: np.concatenate([np.asarray(getattr(f, name)) for f in frames])  # noqa
-        speed = np.concatenate([np.full(len(f.contact), f.speed_m_s) for f in frames])
-        e.update(t_s, point, forward, cat("contact"), cat("surface_id"), cat("slip_ratio"),
-                 cat("slip_lat"), speed)
+        update_effects(e, frames, points, t_s)
         a, b, width_m, rgb, _ = e.skid_marks()
         new = min(e.segments_added - self._skid_drawn, len(a), GUI_SKID_LINES)
         self._skid_drawn = e.segments_added
