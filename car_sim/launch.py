@@ -134,9 +134,10 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
 
     from .nodes.world import endpoints_matched
 
+    from .nodes.common import StopSignals
+
     if cfg.duration_s < 0:
         raise ConfigError("run", "duration_s", cfg.duration_s, ">= 0 s (0 = until stopped)")
-    from .nodes.common import StopSignals
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -164,7 +165,7 @@ def run_composed(cfg: GraphConfig, discovery_timeout_s: float = 10.0, extra_node
             if time.monotonic() - t0 > discovery_timeout_s:
                 from .cli import RunError
                 raise RunError("the graph's endpoints did not match within "
-                                   f"{discovery_timeout_s:g} s")
+                               f"{discovery_timeout_s:g} s")
         wall0 = time.monotonic()
         if not stop:
             world.start()
